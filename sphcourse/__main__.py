@@ -4,8 +4,14 @@ Commands
 --------
 list
     Print every built-in scene with a one-line description.
-run SCENE [--set name=value ...] --output DIR [--overwrite]
-    Run a scene; write DIR/final.npz, DIR/summary.json and DIR/profiles.png.
+run SCENE [--set name=value ...] --output DIR [--overwrite] [--snapshot-every K] [--progress]
+    Run a scene; write DIR/final.npz, DIR/summary.json and DIR/profiles.png (3-D:
+    also DIR/PlanetNNNN.dat). With --snapshot-every K a checkpoint of the whole state
+    is written every K steps to DIR/checkpoints/; a run that goes unstable writes
+    its last good state to DIR/last_good.npz and the cause to DIR/unstable.json.
+run --resume DIR
+    Continue an interrupted run from its last checkpoint (same result as an
+    uninterrupted run, bit for bit).
 student-notebooks OUTDIR [--source DIR]
     Write student versions of the notebooks (solutions removed, outputs cleared).
 make-planet N OUTDIR [--method sea|lattice] [--overwrite]
@@ -72,29 +78,18 @@ def _jsonable(obj):
     return obj
 
 
-def _cmd_run(args):
-    import matplotlib
+def _write_results(out, scene, result, summary, tmp_parent):
+    """Write final.npz, summary.json, the profile plot (and a Planet file in 3-D) into ``out``.
 
-    matplotlib.use("Agg")
+    Everything is written into a temporary folder first; then either that folder
+    becomes ``out`` (a fresh output) or each file is moved into ``out`` (a run with
+    checkpoints, whose folder already exists) — a crash never leaves half a file.
+    """
     import numpy as np
 
-    from .analysis import l1_errors, oscillation_measure
-    from .engine import run
     from .plotting import plot_profiles, plot_radial
-    from .scenes import make_scene
 
-    out = Path(args.output)
-    if out.exists() and (not out.is_dir() or any(out.iterdir())) and not args.overwrite:
-        raise ValueError(f"output folder {out} already holds files; choose another or pass --overwrite")
-    scene = make_scene(args.scene, _parse_settings(args.set))
-    result = run(scene)
-    summary = result.summary()
-    summary["l1_errors"] = l1_errors(result)
-    if scene.exact is not None:
-        summary["oscillation_measure_v"] = oscillation_measure(result)
-        summary["comparison_window"] = list(scene.window)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=tmp_parent))
     try:
         st = result.state
         np.savez(tmp / "final.npz", t=result.t, **{k: st[k] for k in ("x", "v", "m", "rho", "p", "e", "h")
@@ -108,12 +103,122 @@ def _cmd_run(args):
                          comment=f"sphcourse run {scene.name} at t = {result.t:.6g} s")
         fig = plot_profiles(result) if scene.particles.dim == 1 else plot_radial(result)
         fig.savefig(tmp / "profiles.png", dpi=120)
-        if out.exists():
-            shutil.rmtree(out)
-        tmp.rename(out)
+        if out.exists() and (out / "run.json").exists():
+            for f in tmp.iterdir():
+                f.replace(out / f.name)
+            tmp.rmdir()
+        else:
+            if out.exists():
+                shutil.rmtree(out)
+            tmp.rename(out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def _progress_bar(scene, enabled):
+    """A tqdm bar over simulated time (or steps) with an ETA, on stderr; None if disabled."""
+    if not enabled:
+        return None, None
+    from tqdm import tqdm
+
+    tc = scene.time
+    if tc.n_steps is not None:
+        bar = tqdm(total=tc.n_steps, unit="step", desc=scene.name, file=sys.stderr, mininterval=0.5)
+
+        def update(step, t):
+            bar.update(step - bar.n)
+    else:
+        bar = tqdm(total=tc.t_end, unit="s", unit_scale=True, desc=scene.name, file=sys.stderr,
+                   mininterval=0.5, bar_format="{l_bar}{bar}| t = {n:.4g}/{total:.4g} s "
+                                               "[{elapsed}<{remaining}]")
+
+        def update(step, t):
+            bar.update(min(t, tc.t_end) - bar.n)
+    return bar, update
+
+
+def _write_unstable(out, exc):
+    """Write the last good state of a run that went bad, and why, into ``out``."""
+    import numpy as np
+
+    out.mkdir(parents=True, exist_ok=True)
+    np.savez(out / "last_good.npz", step=exc.step - 1, **exc.last_good)
+    (out / "unstable.json").write_text(json.dumps(_jsonable({
+        "step": exc.step, "t": exc.t, "quantity": exc.quantity, "problem": exc.problem,
+        "particles": list(exc.particles)[:100], "n_bad_particles": len(exc.particles),
+        "cause": exc.cause, "message": str(exc)}), indent=2) + "\n")
+
+
+def _cmd_run(args):
+    import matplotlib
+
+    matplotlib.use("Agg")
+
+    from .analysis import l1_errors, oscillation_measure
+    from .engine import Checkpoints, SimulationUnstable, latest_checkpoint, run
+    from .scenes import make_scene
+
+    resume_from = None
+    if args.resume is not None:
+        if args.scene or args.set or args.output or args.snapshot_every:
+            raise ValueError("--resume DIR takes the scene, its settings and the snapshot interval "
+                             "from DIR/run.json; give no scene, --set, --output or --snapshot-every")
+        out = Path(args.resume)
+        if not (out / "run.json").is_file():
+            raise ValueError(f"{out} holds no resumable run (no run.json; start runs with --snapshot-every K)")
+        if (out / "summary.json").exists():
+            raise ValueError(f"the run in {out} has already finished (summary.json); nothing to resume")
+        saved = json.loads((out / "run.json").read_text())
+        scene_name, settings, every = saved["scene"], saved["settings"], saved["snapshot_every"]
+        scene = make_scene(scene_name, settings)
+        resume_from = latest_checkpoint(out / "checkpoints")
+    else:
+        if not args.scene or not args.output:
+            raise ValueError("run needs a SCENE and --output DIR (or --resume DIR)")
+        out = Path(args.output)
+        if out.exists() and (not out.is_dir() or any(out.iterdir())) and not args.overwrite:
+            raise ValueError(f"output folder {out} already holds files; choose another or pass --overwrite")
+        settings = _parse_settings(args.set)
+        every = args.snapshot_every
+        if every is not None and every < 1:
+            raise ValueError(f"--snapshot-every must be a positive integer, got {every}")
+        scene = make_scene(args.scene, settings)
+        scene_name = args.scene
+        if every:
+            if out.exists():
+                shutil.rmtree(out) if out.is_dir() else out.unlink()
+            out.mkdir(parents=True)
+            (out / "run.json").write_text(json.dumps(
+                {"scene": scene_name, "settings": settings, "snapshot_every": every,
+                 "sphcourse": __import__("sphcourse").__version__}, indent=2) + "\n")
+    checkpoints = Checkpoints(out / "checkpoints", every) if every else None
+    show = args.progress if args.progress is not None else sys.stderr.isatty()
+    bar, update = _progress_bar(scene, show)
+    if resume_from is not None:
+        print(f"resuming {scene_name} from {resume_from.name}", file=sys.stderr)
+    try:
+        result = run(scene, progress=update, checkpoints=checkpoints, resume=resume_from)
+    except SimulationUnstable as exc:
+        if bar is not None:
+            bar.close()
+        _write_unstable(out, exc)
+        raise SimulationUnstable(exc.step, exc.t, exc.quantity, exc.particles, exc.problem,
+                                 exc.cause + f". The last good state (step {exc.step - 1}) is in "
+                                 f"{out / 'last_good.npz'}, the details in {out / 'unstable.json'}",
+                                 exc.last_good) from None
+    finally:
+        if bar is not None:
+            bar.close()
+    summary = result.summary()
+    summary["l1_errors"] = l1_errors(result)
+    if resume_from is not None:
+        summary["resumed_from"] = resume_from.name
+    if scene.exact is not None:
+        summary["oscillation_measure_v"] = oscillation_measure(result)
+        summary["comparison_window"] = list(scene.window)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    _write_results(out, scene, result, summary, out.parent)
     errs = summary["l1_errors"]
     print(f"{scene.name}: {result.steps} steps to t = {result.t:.4g} in {result.wall_time:.3f} s; "
           f"energy drift {result.energy_drift():.2e}")
@@ -142,11 +247,18 @@ def build_parser():
     p = sub.add_parser("list", help="list the built-in scenes")
     p.set_defaults(func=_cmd_list)
     p = sub.add_parser("run", help="run a scene and write its results")
-    p.add_argument("scene", help="scene name (see: python -m sphcourse list)")
+    p.add_argument("scene", nargs="?", help="scene name (see: python -m sphcourse list)")
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="override a scene parameter (repeatable)")
-    p.add_argument("--output", required=True, metavar="DIR", help="folder for the results")
+    p.add_argument("--output", metavar="DIR", help="folder for the results")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output folder")
+    p.add_argument("--snapshot-every", type=int, metavar="K", default=None,
+                   help="write a checkpoint of the whole state every K steps to DIR/checkpoints/ "
+                        "(and DIR/run.json), so that --resume DIR can continue the run")
+    p.add_argument("--resume", metavar="DIR", default=None,
+                   help="continue an interrupted run from its last checkpoint in DIR")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="show a progress bar with an ETA on stderr (default: when stderr is a terminal)")
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("student-notebooks",
                        help="write student versions of the notebooks (solutions removed, outputs cleared)")

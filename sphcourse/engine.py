@@ -24,7 +24,7 @@ from .kernels import get_kernel
 from .neighbours import SEARCHES, as_positions, neighbour_lists
 
 __all__ = ["Particles", "TimeControl", "Snapshots", "Scene", "SceneError", "SimulationUnstable",
-           "RunResult", "run"]
+           "RunResult", "run", "Checkpoints", "save_checkpoint", "load_checkpoint", "latest_checkpoint"]
 
 PARTICLE_FIELDS = ("x", "v", "m", "h", "e")
 
@@ -51,7 +51,7 @@ class SimulationUnstable(RuntimeError):
     """
 
     def __init__(self, step, t, quantity, particles, problem, cause, last_good):
-        self.step, self.t, self.quantity = step, t, quantity
+        self.step, self.t, self.quantity, self.problem = step, t, quantity, problem
         self.particles, self.cause, self.last_good = list(particles), cause, last_good
         shown = ", ".join(map(str, self.particles[:10]))
         super().__init__(f"simulation unstable at step {step} (t = {t:.6g}): {quantity} {problem} "
@@ -111,7 +111,8 @@ class TimeControl:
     give ``cfl`` (the Courant number, e.g. 0.3) and ``t_end``; the step is then
     ``cfl * min_i h_i / v_sig,i`` (v_sig = c plus the viscosity's signal speed; only
     in scenes with a sound speed), limited also by the acceleration and softening
-    criterion ``cfl * min_i sqrt(h_i / |a_i|)`` and by ``dt_max``; the last step is
+    criterion ``cfl * min_i sqrt(h_i / |a_i|)``, by the energy criterion
+    ``cfl * min_i e_i / |de_i/dt|`` (cooling particles) and by ``dt_max``; the last step is
     shortened to end exactly at ``t_end``. The run summary counts which limit set
     each step.
     """
@@ -421,12 +422,16 @@ def _conserved(state, evolve_e):
 
 
 def _dt_limits(state, scene, cfl):
-    """The two time-step limits: Courant (signal speed) and acceleration/softening.
+    """The three time-step limits: Courant, acceleration/softening and energy.
 
     ``cfl * min_i h_i / v_sig,i`` with v_sig = c plus the viscosity's signal speed
-    (only where the scene has a sound speed), and ``cfl * min_i sqrt(h_i / |a_i|)``:
+    (only where the scene has a sound speed); ``cfl * min_i sqrt(h_i / |a_i|)``:
     a particle must not move more than a fraction of its smoothing length (which is
-    also the gravitational softening length) under its acceleration in one step.
+    also the gravitational softening length) under its acceleration in one step;
+    and, where internal energy is evolved, ``cfl * min_i e_i / |de_i/dt|`` over the
+    cooling particles (de/dt < 0): no particle may lose more than a fraction ``cfl``
+    of its internal energy in one step. Without that limit the expanding, cold
+    surface of a planet after an impact overshoots to negative e.
     """
     h = state["h"]
     dt_c = np.inf
@@ -441,7 +446,48 @@ def _dt_limits(state, scene, cfl):
     amag = np.sqrt(np.sum(state["dvdt"] ** 2, axis=1))
     with np.errstate(divide="ignore", invalid="ignore"):
         dt_f = float(np.min(np.sqrt(h / amag))) if np.any(amag > 0) else np.inf
-    return cfl * dt_c, cfl * dt_f
+    dt_e = np.inf
+    if "dedt" in state and "e" in state:
+        cooling = state["dedt"] < 0
+        if np.any(cooling):
+            dt_e = float(np.min(state["e"][cooling] / -state["dedt"][cooling]))
+    return cfl * dt_c, cfl * dt_f, cfl * dt_e
+
+
+#: an adaptive step below this fraction of t_end stops the run (the step has collapsed)
+DT_COLLAPSE = 1e-9
+
+
+def _collapsed(state, scene, step, t, dt):
+    """SimulationUnstable for a collapsed adaptive time step, naming the limit and particle."""
+    limits = _dt_limits(state, scene, 1.0)
+    kind = int(np.argmin(limits))
+    h = state["h"]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if kind == 0:
+            vsig = state["c"].copy()
+            for eff in scene.effects:
+                extra = getattr(eff, "signal_speed", None)
+                if extra is not None:
+                    vsig += extra(state)
+            i = int(np.argmin(h / vsig))
+            why = (f"the Courant limit h/v_sig of particle {i} (h = {h[i]:.3g}, v_sig = {vsig[i]:.3g}): "
+                   "a particle's smoothing length shrank or its signal speed blew up")
+        elif kind == 1:
+            a = np.sqrt(np.sum(state["dvdt"] ** 2, axis=1))
+            i = int(np.argmin(np.sqrt(h / a)))
+            why = (f"the acceleration limit sqrt(h/|a|) of particle {i} (|a| = {a[i]:.3g}): "
+                   "a close encounter or a force that diverges")
+        else:
+            e, de = state["e"], state["dedt"]
+            ratio = np.where(de < 0, e / np.where(de < 0, -de, 1.0), np.inf)
+            i = int(np.argmin(ratio))
+            why = (f"the energy limit e/|de/dt| of particle {i} (e = {e[i]:.3g}, de/dt = {de[i]:.3g}): "
+                   "its internal energy is driven towards zero faster than it can be followed; with "
+                   "the symmetric energy equation (manual Eqn. 2) a cold particle next to hot ones "
+                   "can be cooled below zero: use pressure_force(energy_form='asymmetric')")
+    return SimulationUnstable(step, t, "dt", [i], f"collapsed to {dt:.3g} (t_end = {scene.time.t_end:.3g})",
+                              f"the time step is set by {why}", dict(state))
 
 
 def _cfl_dt(state, scene, cfl):
@@ -473,7 +519,102 @@ def _check_state(state, plan, step, t, last_good, scene, dt):
             raise SimulationUnstable(step, t, name, idx.tolist(), problem, cause, last_good)
 
 
-def run(scene, check=True):
+@dataclass
+class Checkpoints:
+    """Write the whole run state every ``every`` steps to ``directory/checkpoint_SSSSSSS.npz``.
+
+    A checkpoint holds every allocated field (derivatives included), the step and
+    time, the history so far, the time steps, the in-memory snapshots and (with a
+    Verlet skin) where the neighbour lists were built, so ``run(scene,
+    resume=path)`` continues exactly where the run was. Files are written
+    atomically (temporary name, then rename): an interrupted write leaves the
+    previous checkpoint intact.
+    """
+
+    directory: object
+    every: int = 100
+
+    def __post_init__(self):
+        from pathlib import Path
+
+        if isinstance(self.every, bool) or not isinstance(self.every, (int, np.integer)) or self.every < 1:
+            raise SceneError(f"checkpoints: every must be a positive integer, got {self.every!r}")
+        self.directory = Path(self.directory)
+
+    def path(self, step):
+        return self.directory / f"checkpoint_{step:07d}.npz"
+
+
+def latest_checkpoint(directory):
+    """The checkpoint with the highest step number in ``directory``, or None."""
+    from pathlib import Path
+
+    found = sorted(Path(directory).glob("checkpoint_*.npz"))
+    return found[-1] if found else None
+
+
+def _scene_key(scene):
+    import json
+
+    return json.dumps(scene.describe(), sort_keys=True, default=repr)
+
+
+def save_checkpoint(path, scene, *, step, t, state, history, dts, limiter, snapshots=(), lists=None):
+    """Write a checkpoint file (see :class:`Checkpoints`); returns its path."""
+    import json
+    import os
+    from pathlib import Path
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {f"state/{k}": v for k, v in state.items()}
+    arrays.update({f"history/{k}": np.array(v) for k, v in history.items()})
+    arrays["dts"] = np.array(dts, dtype=np.float64)
+    for i, snap in enumerate(snapshots):
+        arrays.update({f"snap/{i}/{k}": np.asarray(v) for k, v in snap.items()})
+    if lists is not None:
+        arrays["lists/x"], arrays["lists/h"] = lists
+    meta = {"step": int(step), "t": float(t).hex(), "limiter": limiter, "n_snapshots": len(snapshots),
+            "scene": _scene_key(scene), "format": 1}
+    arrays["meta"] = np.array(json.dumps(meta))
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "wb") as fh:
+        np.savez(fh, **arrays)
+    os.replace(tmp, path)
+    return path
+
+
+def load_checkpoint(path, scene=None):
+    """Read a checkpoint; with ``scene``, refuse one written by a different scene.
+
+    Returns a dict with ``step``, ``t``, ``state``, ``history``, ``dts``,
+    ``limiter``, ``snapshots`` and ``lists`` (None without a Verlet skin).
+    """
+    import json
+
+    with np.load(path, allow_pickle=False) as z:
+        meta = json.loads(str(z["meta"]))
+        if scene is not None and meta["scene"] != _scene_key(scene):
+            raise SceneError(f"checkpoint {path} was written by a different scene (or other settings) "
+                             f"than {scene.name!r}; resume with the settings of the interrupted run")
+        out = {"step": meta["step"], "t": float.fromhex(meta["t"]), "limiter": meta["limiter"],
+               "state": {}, "history": {}, "snapshots": [{} for _ in range(meta["n_snapshots"])],
+               "dts": z["dts"].copy(), "lists": None}
+        for key in z.files:
+            parts = key.split("/")
+            if parts[0] == "state":
+                out["state"][parts[1]] = z[key].copy()
+            elif parts[0] == "history":
+                out["history"][parts[1]] = list(z[key].copy())
+            elif parts[0] == "snap":
+                val = z[key]
+                out["snapshots"][int(parts[1])][parts[2]] = float(val) if parts[2] == "t" else val.copy()
+        if "lists/x" in z.files:
+            out["lists"] = (z["lists/x"].copy(), z["lists/h"].copy())
+    return out
+
+
+def run(scene, check=True, progress=None, checkpoints=None, resume=None):
     """Run a :class:`Scene` to its end and return a :class:`RunResult`.
 
     Parameters
@@ -483,17 +624,31 @@ def run(scene, check=True):
         Check every step for NaN/inf, non-positive density and negative internal
         energy; on the first bad step raise :class:`SimulationUnstable` with the
         last good state attached.
+    progress : callable, optional
+        Called as ``progress(step, t)`` after every step (the CLI's progress bar).
+    checkpoints : Checkpoints, optional
+        Write the whole run state to disk every ``checkpoints.every`` steps.
+    resume : str or Path, optional
+        A checkpoint file written by an earlier run of the *same* scene: the run
+        continues from it and ends exactly as the uninterrupted run would have
+        (bit for bit: the derivatives, the neighbour-list state, the history and
+        the step counter all come from the file). Timings and effect reports
+        cover only the resumed part.
     """
     plan = scene.plan()
     n, d = scene.particles.n, scene.particles.dim
+    saved = load_checkpoint(resume, scene) if resume is not None else None
     state = {}
     for f in plan.fields:
-        if f in scene.particles.fields:
+        if saved is not None:
+            state[f] = saved["state"][f]
+        elif f in scene.particles.fields:
             state[f] = scene.particles.fields[f].copy()
         else:
             state[f] = np.zeros((n, d)) if FIELDS[f][0] == "vector" else np.zeros(n)
     for f in plan.derivative_fields:
-        state[f] = np.zeros((n, d)) if FIELDS[f][0] == "vector" else np.zeros(n)
+        state[f] = saved["state"][f] if saved is not None else (
+            np.zeros((n, d)) if FIELDS[f][0] == "vector" else np.zeros(n))
     ctx = Context(kernel=scene.kernel, dim=d)
     step_fn = get_integrator(scene.integrator)
     timings = {e.name: 0.0 for e in scene.effects}
@@ -550,25 +705,43 @@ def run(scene, check=True):
         hist["E_total"].append(ek + ei + ep)
 
     wall0 = time.perf_counter()
-    evaluate()
-    spent[0] = 0.0
-    if check:
-        _check_state(state, plan, 0, 0.0, {k: v.copy() for k, v in state.items()}, scene, 0.0)
-    t = 0.0
-    step = 0
-    record(t)
     snaps = []
     keep = scene.outputs
 
     def snapshot(t):
         snaps.append({"t": t, **{f: state[f].copy() for f in keep.fields}})
 
-    if keep is not None:
-        snapshot(t)
-    dts = []
     tc = scene.time
-    limiter = {"courant": 0, "acceleration": 0, "dt_max": 0}
+    limiter = {"courant": 0, "acceleration": 0, "energy": 0, "dt_max": 0}
     stopped_by = None
+    if saved is None:
+        evaluate()
+        spent[0] = 0.0
+        if check:
+            _check_state(state, plan, 0, 0.0, {k: v.copy() for k, v in state.items()}, scene, 0.0)
+        t = 0.0
+        step = 0
+        record(t)
+        if keep is not None:
+            snapshot(t)
+        dts = []
+    else:
+        step, t = saved["step"], saved["t"]
+        for k in hist:
+            hist[k] = list(saved["history"][k])
+        dts = list(saved["dts"])
+        limiter.update(saved["limiter"])
+        snaps.extend(saved["snapshots"])
+        if saved["lists"] is not None and plan.uses_neighbours:
+            # the lists the uninterrupted run holds now: built at the saved positions
+            lists["x"], lists["h"] = saved["lists"]
+            lists["nbrs"] = neighbour_lists(lists["x"], lists["h"] * (1 + skin),
+                                            plan.search_radius_factor, scene.neighbours)
+
+    def write_checkpoint():
+        save_checkpoint(checkpoints.path(step), scene, step=step, t=t, state=state, history=hist,
+                        dts=dts, limiter=limiter, snapshots=snaps,
+                        lists=(lists["x"], lists["h"]) if skin > 0 and lists["x"] is not None else None)
     while True:
         if tc.n_steps is not None:
             if step >= tc.n_steps:
@@ -579,9 +752,10 @@ def run(scene, check=True):
             if remaining <= 1e-12 * tc.t_end:
                 break
             if tc.adaptive:
-                dt_c, dt_f = _dt_limits(state, scene, tc.cfl)
-                dt = min(dt_c, dt_f)
-                limiter["courant" if dt_c <= dt_f else "acceleration"] += 1
+                limits = _dt_limits(state, scene, tc.cfl)
+                k = int(np.argmin(limits))
+                dt = limits[k]
+                limiter[("courant", "acceleration", "energy")[k]] += 1
             else:
                 dt = tc.dt
             if tc.dt_max is not None and dt > tc.dt_max:
@@ -590,9 +764,8 @@ def run(scene, check=True):
                     limiter["dt_max"] += 1
             if dt >= remaining * (1 - 1e-9):
                 dt = remaining
-            if not (dt > 0 and math.isfinite(dt)):
-                raise SimulationUnstable(step + 1, t, "dt", [], f"is {dt!r}",
-                                         "the adaptive time step collapsed", dict(state))
+            if not (dt > 0 and math.isfinite(dt)) or (tc.adaptive and dt < DT_COLLAPSE * tc.t_end):
+                raise _collapsed(state, scene, step + 1, t, dt)
         last_good = {k: v.copy() for k, v in state.items()} if check else None
         t0 = time.perf_counter()
         step_fn(state, dt, evaluate, plan.evolve_e)
@@ -605,6 +778,10 @@ def run(scene, check=True):
         record(t)
         if keep is not None and step % keep.every == 0:
             snapshot(t)
+        if checkpoints is not None and step % checkpoints.every == 0:
+            write_checkpoint()
+        if progress is not None:
+            progress(step, t)
         if tc.stop_kinetic_fraction is not None and t >= tc.stop_after and \
                 hist["E_kinetic"][-1] < tc.stop_kinetic_fraction * abs(hist["E_potential"][-1]):
             stopped_by = (f"E_kin / |E_pot| = {hist['E_kinetic'][-1] / abs(hist['E_potential'][-1]):.2e}"

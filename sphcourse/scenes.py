@@ -353,3 +353,4 @@ def planet_collision(file="Planet1035.dat", v_rel_over_escape=1.0, impact_parame
 
 SCENES["planet-collision"] = SceneEntry(
     planet_collision, "two planets from a Planet file colliding at (a multiple of) the escape speed")
+SCENES["collision"] = SceneEntry(planet_collision, "the same as planet-collision (the lab's name for it)")

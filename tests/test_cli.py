@@ -51,7 +51,7 @@ def test_set_overrides_parameters(tmp_path):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["run", "sodd"], "unknown scene 'sodd'; known scenes: planet-collision, planet-relax, sod, sod-lab, sod-lab-inviscid"),
+    (["run", "sodd"], "unknown scene 'sodd'; known scenes: collision, planet-collision, planet-relax, sod, sod-lab, sod-lab-inviscid"),
     (["run", "sod-lab", "--set", "alpah=2"], "scene 'sod-lab' has no parameter 'alpah'; known parameters: n_left"),
     (["run", "sod-lab", "--set", "alpha=fast"], "parameter 'alpha' expects a number, got 'fast'"),
     (["run", "sod-lab", "--set", "n_steps=2.5"], "parameter 'n_steps' expects an integer"),
@@ -92,3 +92,75 @@ def test_run_planet_relax_writes_the_settled_planet(tmp_path):
     assert s["stopped_by"].startswith("E_kin / |E_pot|")
     assert [e["name"] for e in s["scene"]["effects"]][-2:] == ["self_gravity", "damping"]
     assert read_planet(out / "Planet1035.dat").n == 1035
+
+
+def _final(out):
+    with np.load(out / "final.npz") as z:
+        return {k: z[k].copy() for k in z.files}
+
+
+def test_killed_run_resumes_to_the_uninterrupted_result(tmp_path):
+    """A run killed (SIGKILL) after a checkpoint, resumed with --resume, ends bit for bit
+    as a run that was never interrupted."""
+    import time
+
+    args = ["run", "sod-lab", "--set", "dt=0.0001", "--set", "n_steps=3000"]
+    ref = tmp_path / "ref"
+    assert cli(*args, "--output", str(ref)).returncode == 0
+    out = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-m", "sphcourse", *args, "--output", str(out),
+                             "--snapshot-every", "200"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    first = out / "checkpoints" / "checkpoint_0000200.npz"
+    deadline = time.monotonic() + 300
+    while not first.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.005)
+    proc.kill()
+    proc.wait()
+    if (out / "summary.json").exists():
+        pytest.fail("the run finished before it could be killed; make it longer")
+    json.loads((out / "run.json").read_text())
+    res = cli("run", "--resume", str(out))
+    assert res.returncode == 0, res.stderr
+    assert "resuming sod-lab from checkpoint_" in res.stderr
+    a, b = _final(ref), _final(out)
+    assert sorted(a) == sorted(b)
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    s = json.loads((out / "summary.json").read_text())
+    assert s["steps"] == 3000 and s["resumed_from"].startswith("checkpoint_")
+    res = cli("run", "--resume", str(out))
+    assert res.returncode == 2 and "has already finished" in res.stderr
+
+
+def test_resume_refuses_a_folder_without_a_run(tmp_path):
+    res = cli("run", "--resume", str(tmp_path))
+    assert res.returncode == 2 and "holds no resumable run (no run.json" in res.stderr
+    res = cli("run", "sod-lab", "--resume", str(tmp_path))
+    assert res.returncode == 2 and "give no scene, --set, --output" in res.stderr
+
+
+def test_unstable_run_writes_its_last_good_state(tmp_path):
+    """dt = 0.05 is ~50x the CFL limit of the Table 1 tube: the run stops at its first bad step,
+    exit code 1, with the cause, and the state before that step on disk."""
+    out = tmp_path / "bad"
+    res = cli("run", "sod-lab", "--set", "dt=0.05", "--output", str(out))
+    assert res.returncode == 1
+    assert "simulation unstable at step 2" in res.stderr
+    assert "x the CFL limit" in res.stderr and "last_good.npz" in res.stderr
+    info = json.loads((out / "unstable.json").read_text())
+    assert info["step"] == 2 and info["quantity"] in ("e", "rho", "x", "v", "p")
+    assert "CFL limit" in info["cause"] and info["n_bad_particles"] >= 1
+    with np.load(out / "last_good.npz") as z:
+        assert int(z["step"]) == 1
+        assert np.all(np.isfinite(z["x"])) and np.all(z["rho"] > 0) and z["x"].shape == (400, 1)
+    assert not (out / "summary.json").exists()
+
+
+def test_progress_bar_shows_an_eta(tmp_path):
+    res = cli("run", "sod-lab", "--set", "n_steps=40", "--output", str(tmp_path / "o"), "--progress")
+    assert res.returncode == 0, res.stderr
+    assert "40/40" in res.stderr and "<" in res.stderr      # tqdm's [elapsed<remaining]
+    res = cli("run", "sod-lab", "--set", "cfl=0.3", "--set", "eta=1.3", "--set", "t_end=0.05",
+              "--output", str(tmp_path / "p"), "--progress")
+    assert res.returncode == 0, res.stderr
+    assert "t = 0.05/0.05 s" in res.stderr

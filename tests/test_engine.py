@@ -197,7 +197,7 @@ def test_cfl_time_control_reaches_t_end_exactly():
     assert res.t == pytest.approx(0.2, abs=1e-14)
     assert res.dts.max() < 0.005 and res.steps > 40
     lim = res.summary()["dt_limited_by"]
-    assert lim["courant"] + lim["acceleration"] == res.steps and lim["courant"] > 0
+    assert lim["courant"] + lim["acceleration"] + lim["energy"] == res.steps and lim["courant"] > 0
 
 
 def test_unstable_run_stops_with_a_cause():
