@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["profiles", "l1_errors", "oscillation_measure"]
+__all__ = ["profiles", "l1_errors", "oscillation_measure", "body_measures", "body_history",
+           "bound_mass_fraction"]
 
 
 def profiles(result, snapshot=None):
@@ -61,3 +62,47 @@ def oscillation_measure(result, field="v", window=None, snapshot=None):
     tv = float(np.sum(np.abs(np.diff(q))))
     tv_e = float(np.sum(np.abs(np.diff(qe))))
     return (tv - tv_e) / tv_e
+
+
+def body_measures(state, m=None):
+    """Size and central density of a self-gravitating body (a planet).
+
+    Returns a dict with the radius holding 50 % and 90 % of the mass around the
+    centre of mass (``r50``, ``r90``, m), the mean density of the innermost 4 % of
+    the mass (``rho_core``, kg m⁻³) and the centre of mass (``com``). ``m``: the
+    masses, if ``state`` (e.g. a snapshot) does not hold them.
+    """
+    m = state["m"] if m is None else np.asarray(m)
+    com = (m[:, None] * state["x"]).sum(axis=0) / m.sum()
+    r = np.linalg.norm(state["x"] - com, axis=1)
+    order = np.argsort(r, kind="stable")
+    cum = np.cumsum(m[order]) / m.sum()
+    core = order[: max(int(np.searchsorted(cum, 0.04)) + 1, 8)]
+    return {"r50": float(r[order][np.searchsorted(cum, 0.5)]),
+            "r90": float(r[order][np.searchsorted(cum, 0.9)]),
+            "rho_core": float(np.sum(m[core] * state["rho"][core]) / np.sum(m[core])) if "rho" in state else float("nan"),
+            "com": com}
+
+
+def body_history(snapshots, m):
+    """:func:`body_measures` of every snapshot (masses ``m``): arrays ``t``, ``r50``, ``r90``, ``rho_core``."""
+    rows = [body_measures(s, m) for s in snapshots]
+    out = {k: np.array([r[k] for r in rows]) for k in ("r50", "r90", "rho_core")}
+    out["t"] = np.array([s["t"] for s in snapshots])
+    return out
+
+
+def bound_mass_fraction(state):
+    """Fraction of the mass bound to the system: specific energy ½|v - V|² + φ + e < 0.
+
+    ``V`` is the centre-of-mass velocity; ``phi`` (the softened gravitational
+    potential per unit mass) must be in ``state`` (the ``self_gravity`` effect
+    provides it). Internal energy counts as unbinding (it can be turned into motion
+    by expansion); without ``e`` only the kinetic energy does.
+    """
+    if "phi" not in state:
+        raise KeyError("bound_mass_fraction needs the potential 'phi' (from the self_gravity effect)")
+    m = state["m"]
+    V = (m[:, None] * state["v"]).sum(axis=0) / m.sum()
+    spec = 0.5 * np.sum((state["v"] - V) ** 2, axis=1) + state["phi"] + state.get("e", 0.0)
+    return float(m[spec < 0].sum() / m.sum())

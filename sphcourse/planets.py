@@ -38,7 +38,8 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["Planet", "PlanetFileError", "read_planet", "write_planet", "polytrope_n1",
-           "make_planet", "compare_placements", "JUPITER_MASS", "JUPITER_RADIUS", "G"]
+           "make_planet", "compare_placements", "JUPITER_MASS", "JUPITER_RADIUS", "G",
+           "rotational_angular_momentum", "FIGURE5", "figure5_table", "spin_angular_momentum"]
 
 G = 6.674e-11
 #: Jupiter's mass (kg) and equatorial radius (m), as in the manual's Figure 5 table.
@@ -295,3 +296,64 @@ def compare_placements(n=5000, M=JUPITER_MASS, R=JUPITER_RADIUS, seed=0):
         rel = np.abs(pl.rho[inner] - rho_true[inner]) / rho_true[inner]
         out[method] = {"n": pl.n, "median": float(np.median(rel)), "p90": float(np.percentile(rel, 90))}
     return out
+
+
+#: The manual's Figure 5 as printed: body, radius (km), rotation period (days),
+#: mass (kg) and the rotational angular momentum L (kg m^2/s) it quotes.
+FIGURE5 = (
+    ("Sun", 695000.0, 24.6, 1.99e30, 1.1e42),
+    ("Earth", 6378.0, 0.99, 5.97e24, 7.1e33),
+    ("Jupiter", 71492.0, 0.41, 1.90e27, 6.9e38),
+)
+
+DAY = 86400.0
+
+
+def rotational_angular_momentum(m, r, T):
+    r"""Angular momentum of a uniform sphere spinning with period T (manual Eqn. 13).
+
+    .. math:: L = I\omega = \frac25 m r^2 \cdot \frac{2\pi}{T} = \frac{4\pi m r^2}{5T}
+
+    Parameters
+    ----------
+    m : float
+        Mass (kg).
+    r : float
+        Radius (m).
+    T : float
+        Rotation period (s).
+
+    Returns
+    -------
+    float
+        L in kg m² s⁻¹.
+    """
+    if not (m > 0 and r > 0 and T > 0):
+        raise ValueError(f"m, r and T must be positive, got m={m!r}, r={r!r}, T={T!r}")
+    return 4.0 * np.pi * m * r * r / (5.0 * T)
+
+
+def figure5_table():
+    """The manual's Figure 5 recomputed with Eqn. 13: a list of dicts per body.
+
+    Keys: ``body``, ``radius_km``, ``period_days``, ``mass_kg``, ``L`` (Eqn. 13,
+    kg m² s⁻¹), ``L_manual`` (the printed value) and ``ratio`` = L / L_manual.
+    """
+    rows = []
+    for body, r_km, T_d, m, L_printed in FIGURE5:
+        L = rotational_angular_momentum(m, r_km * 1e3, T_d * DAY)
+        rows.append({"body": body, "radius_km": r_km, "period_days": T_d, "mass_kg": m, "L": L,
+                     "L_manual": L_printed, "ratio": L / L_printed})
+    return rows
+
+
+def spin_angular_momentum(x, v, m, axis=2):
+    """Spin angular momentum of a body about its own centre of mass, component ``axis`` (kg m² s⁻¹).
+
+    ``sum_i m_i [(x_i - X) x (v_i - V)]``: what a planet spun up by v = omega x r
+    actually carries, to compare with Eqn. 13's uniform-sphere value.
+    """
+    M = m.sum()
+    X = (m[:, None] * x).sum(axis=0) / M
+    V = (m[:, None] * v).sum(axis=0) / M
+    return float(np.cross(x - X, m[:, None] * (v - V)).sum(axis=0)[axis])

@@ -99,3 +99,68 @@ def plot_radial(result, ax=None):
     ax.legend()
     ax.figure.tight_layout()
     return ax.figure
+
+
+def collision_geometry(M, R, v_rel, impact_parameter, separation=1.5, t_max=None, n=600):
+    r"""Point-mass paths of two equal planets sent at each other (the collision scene's set-up).
+
+    The centres start ``separation`` (2R) apart along x, offset by
+    ``impact_parameter`` (2R) along y, with relative speed ``v_rel`` along x, in the
+    centre-of-mass frame, exactly as :func:`sphcourse.scenes.collision_scene` places
+    them. Their relative motion is the two-body problem
+    :math:`\ddot{\mathbf r} = -G(2M)\mathbf r/r^3`, integrated until contact
+    (:math:`r = 2R`) or ``t_max``.
+
+    Returns
+    -------
+    t, r1, r2 : ndarray
+        Times (s) and the two centres' paths, shape (n, 2) each (m).
+    contact : bool
+        Whether the centres come within 2R (the planets touch).
+    """
+    from scipy.integrate import solve_ivp
+
+    from .planets import G
+
+    d, b = separation * 2 * R, impact_parameter * 2 * R
+    y0 = np.array([d, b, -v_rel, 0.0])            # planet 2 relative to planet 1
+
+    def rhs(t, y):
+        r = np.hypot(y[0], y[1])
+        a = -G * 2 * M / r**3
+        return [y[2], y[3], a * y[0], a * y[1]]
+
+    def touch(t, y):
+        return np.hypot(y[0], y[1]) - 2 * R
+    touch.terminal = True
+    touch.direction = -1
+    if t_max is None:
+        t_max = 4 * d / max(v_rel, 1e-300)
+    sol = solve_ivp(rhs, (0.0, t_max), y0, events=touch, dense_output=True, rtol=1e-9, atol=1e-3)
+    t = np.linspace(0.0, sol.t[-1], n)
+    rel = sol.sol(t)[:2].T
+    return t, -0.5 * rel, 0.5 * rel, bool(sol.t_events[0].size)
+
+
+def plot_collision_geometry(M, R, v_rel, impact_parameter, separation=1.5, ax=None,
+                            length_unit=7.1492e7, length_label="$R_J$"):
+    """Draw the start of a collision: both planets, their velocities and point-mass paths to contact."""
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5, 4))
+    t, r1, r2, contact = collision_geometry(M, R, v_rel, impact_parameter, separation)
+    u = length_unit
+    for path, colour, sign in ((r1, "C0", 1), (r2, "C3", -1)):
+        ax.add_patch(Circle(path[0] / u, R / u, fc=colour, alpha=0.35, ec=colour))
+        ax.add_patch(Circle(path[-1] / u, R / u, fc="none", ec=colour, ls="--"))
+        ax.plot(path[:, 0] / u, path[:, 1] / u, color=colour, lw=1)
+        ax.annotate("", xy=(path[0] + sign * np.array([0.5 * R, 0])) / u, xytext=path[0] / u,
+                    arrowprops=dict(arrowstyle="->", color=colour))
+    lim = (separation + 1.2) * R / u * 1.2
+    ax.set(xlim=(-lim, lim), ylim=(-lim, lim), aspect="equal", xlabel=f"$x$ ({length_label})",
+           ylabel=f"$y$ ({length_label})")
+    ax.set_title(f"b = {impact_parameter:.2f} (R1+R2), v = {v_rel / 1e3:.1f} km/s"
+                 + ("" if contact else " — no contact"), fontsize=9)
+    return ax

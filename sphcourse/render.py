@@ -406,8 +406,8 @@ def render_pair(x, m, h, kernel="cubic", extent=None, resolution=200, length_uni
 
 def animate_snapshots(snapshots, m, kernel="cubic", extent=None, resolution=160, length_unit=1.0,
                       length_label="m", time_unit=1.0, time_label="s", vmin=None, vmax=None,
-                      title="", h=None):
-    """A matplotlib animation of the column density of each snapshot.
+                      title="", h=None, kind="column"):
+    """A matplotlib animation of the column density (or the z = 0 slice) of each snapshot.
 
     Parameters
     ----------
@@ -415,6 +415,8 @@ def animate_snapshots(snapshots, m, kernel="cubic", extent=None, resolution=160,
         ``RunResult.snapshots`` (each with ``"t"``, ``"x"`` and ``"h"``, or pass ``h``).
     m : array_like
         Particle masses (kg).
+    kind : {"column", "slice"}
+        Column density along z (kg m⁻²) or the density on the plane z = 0 (kg m⁻³).
     extent : tuple, optional
         Fixed image extent; by default the first snapshot's, enlarged 10 %.
     vmin, vmax : float, optional
@@ -428,17 +430,23 @@ def animate_snapshots(snapshots, m, kernel="cubic", extent=None, resolution=160,
     from matplotlib.animation import FuncAnimation
     from matplotlib.colors import LogNorm
 
+    if kind not in ("column", "slice"):
+        raise ValueError(f"kind must be 'column' or 'slice', got {kind!r}")
+
     def hh(s):
         return s["h"] if "h" in s else h
 
-    first = column_density(snapshots[0]["x"], m, hh(snapshots[0]), kernel, extent=extent,
-                           resolution=resolution)
+    def image(s, extent):
+        if kind == "column":
+            return column_density(s["x"], m, hh(s), kernel, extent=extent, resolution=resolution)
+        return slice_density(s["x"], m, hh(s), kernel, at=0.0, extent=extent, resolution=resolution)
+
+    first = image(snapshots[0], extent)
     if extent is None:
         x0, x1, y0, y1 = first.extent
         cx, cy, half = 0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.55 * (x1 - x0)
         extent = (cx - half, cx + half, cy - half, cy + half)
-        first = column_density(snapshots[0]["x"], m, hh(snapshots[0]), kernel, extent=extent,
-                               resolution=resolution)
+        first = image(snapshots[0], extent)
     top = vmax if vmax is not None else float(first.data.max())
     lo = vmin if vmin is not None else top * 1e-3
     fig, ax = plt.subplots(figsize=(5, 4.2))
@@ -447,7 +455,7 @@ def animate_snapshots(snapshots, m, kernel="cubic", extent=None, resolution=160,
 
     def frame(k):
         s = snapshots[k]
-        img = column_density(s["x"], m, hh(s), kernel, extent=extent, resolution=resolution)
+        img = image(s, extent)
         im.set_data(np.where(img.data > lo, img.data, lo))
         label.set_text(f"{title}  t = {s['t'] / time_unit:.2f} {time_label}".strip())
         return [im, label]

@@ -272,6 +272,36 @@ SCENES["planet-relax"] = SceneEntry(
     planet_relax, "relax a shipped (or given) Planet file with damping and self-gravity")
 
 
+def planet_evolve(file="Planet1035.dat", gamma=2.0, eta=1.2, t_end=10.0, cfl=0.3, gravity="brute",
+                  theta=0.5):
+    """A Planet file left alone (no damping) for ``t_end`` dynamical times.
+
+    ``file`` is a path, or the name of a planet shipped with the course; shipped
+    planets are read as generated (use ``relaxed/Planet1035.dat`` for the relaxed one).
+    """
+    from pathlib import Path
+
+    from .planets import read_planet
+
+    path = file if Path(file).exists() else _data_file(file)
+    if not Path(path).exists():
+        raise SceneError(f"no planet file {file!r} (shipped: {', '.join(shipped_planets())})")
+    return planet_scene(read_planet(path), "planet-evolve", f"{Path(path).name} left alone (no damping)",
+                        relax=False, gamma=gamma, eta=eta, t_end=t_end, cfl=cfl, gravity=gravity, theta=theta)
+
+
+SCENES["planet-evolve"] = SceneEntry(
+    planet_evolve, "a Planet file evolved without damping (it oscillates unless relaxed)")
+
+
+def shipped_planets():
+    """Names of the Planet files that ship with the course (relative to sphcourse/data)."""
+    from pathlib import Path
+
+    root = Path(_data_file(""))
+    return sorted(str(p.relative_to(root)) for p in root.rglob("Planet*.dat"))
+
+
 def mutual_escape_speed(M1, R1, M2, R2):
     r"""Mutual escape speed at contact, :math:`v_\mathrm{esc} = \sqrt{2G(M_1+M_2)/(R_1+R_2)}`."""
     from .planets import G

@@ -30,7 +30,8 @@ from .analysis import l1_errors
 from .engine import SimulationUnstable, run
 from .scenes import make_scene
 
-__all__ = ["sweep", "Study", "code_version", "pareto_front", "plummer_sphere", "gravity_tradeoff"]
+__all__ = ["sweep", "Study", "code_version", "pareto_front", "plummer_sphere", "gravity_tradeoff",
+           "cached_run", "RunRecord"]
 
 _PACKAGE = Path(__file__).resolve().parent
 
@@ -288,3 +289,148 @@ def gravity_tradeoff(n=5000, thetas=(0.2, 0.3, 0.5, 0.7, 0.9), seed=0, softening
         rows.append({"method": "tree", "theta": float(th), "wall_time": t,
                      "median_error": float(np.median(rel)), "p99_error": float(np.percentile(rel, 99))})
     return rows
+
+
+@dataclass
+class RunRecord:
+    """A finished run as stored by :func:`cached_run`: arrays and the summary, no objects.
+
+    Attributes: ``state`` (final fields), ``history`` (conserved quantities against
+    time), ``snapshots`` (list of dicts with ``t`` and the kept fields), ``dts``,
+    ``summary`` (:meth:`RunResult.summary`, JSON types), ``meta`` (the scene's
+    meta data), ``wall_time`` (s, of the run that was stored) and ``from_cache``.
+    """
+
+    state: dict
+    history: dict
+    snapshots: list
+    dts: np.ndarray
+    summary: dict
+    meta: dict
+    wall_time: float
+    from_cache: bool = False
+
+    @property
+    def t(self):
+        return self.summary["t_final"]
+
+    @property
+    def steps(self):
+        return self.summary["steps"]
+
+    def energy_drift(self):
+        e = self.history["E_total"]
+        return float((e[-1] - e[0]) / abs(e[0]))
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.floating, np.integer, np.bool_)):
+        return obj.item()
+    return obj
+
+
+def _settings_key(settings):
+    """Settings for the cache key; a value naming an existing file is keyed by its content."""
+    out = {}
+    for k, v in settings.items():
+        if isinstance(v, (str, os.PathLike)) and len(str(v)) < 4096 and Path(v).is_file():
+            out[k] = {"file_sha256": hashlib.sha256(Path(v).read_bytes()).hexdigest()}
+        else:
+            out[k] = v
+    return out
+
+
+def cached_run(scene, settings=None, snapshot_every=None, fields=("x", "v", "h", "rho", "e"),
+               cache=True, progress=False):
+    """Run a built-in scene once and keep the result on disk (for the book's longer runs).
+
+    The key is the scene, its settings (a file is keyed by its content), the
+    snapshot choice, a hash of the library's code and this machine, as for
+    :func:`sweep`; so the book build runs each scene once and the notebook tests
+    reuse the stored run.
+
+    Parameters
+    ----------
+    scene : str
+        Built-in scene name.
+    settings : dict, optional
+        Scene parameters.
+    snapshot_every : int, optional
+        Keep the state every this many steps (fields ``fields``).
+    cache : bool
+        Read and write the disk cache.
+    progress : bool
+        Show a tqdm bar over simulated time.
+
+    Returns
+    -------
+    RunRecord
+    """
+    from .engine import Snapshots
+
+    settings = dict(settings or {})
+    key = hashlib.sha256(json.dumps(
+        {"kind": "run", "scene": scene, "settings": _settings_key(settings), "every": snapshot_every,
+         "fields": list(fields), "code": code_version(), "machine": _machine()},
+        sort_keys=True, default=str).encode()).hexdigest()[:24]
+    path = _cache_dir() / f"run-{key}.npz"
+    if cache and path.exists():
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                return _record_from(z, from_cache=True)
+        except (OSError, ValueError, KeyError):
+            pass
+    sc = make_scene(scene, **settings)
+    if snapshot_every:
+        sc.outputs = Snapshots(every=snapshot_every, fields=tuple(fields))
+    bar = update = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        total = sc.time.t_end if sc.time.t_end is not None else sc.time.n_steps
+        bar = tqdm(total=total, desc=scene, leave=False)
+
+        def update(step, t):
+            bar.update((t if sc.time.t_end is not None else step) - bar.n)
+    try:
+        res = run(sc, progress=update)
+    finally:
+        if bar is not None:
+            bar.close()
+    arrays = {f"state/{k}": v for k, v in res.state.items()}
+    arrays.update({f"history/{k}": v for k, v in res.history.items()})
+    for i, snap in enumerate(res.snapshots):
+        arrays.update({f"snap/{i:05d}/{k}": np.asarray(v) for k, v in snap.items()})
+    arrays["dts"] = res.dts
+    arrays["summary"] = np.array(json.dumps(_jsonable(res.summary())))
+    arrays["meta"] = np.array(json.dumps(_jsonable(sc.meta or {})))
+    arrays["wall_time"] = np.array(res.wall_time)
+    if cache:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.tmp")
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+        tmp.replace(path)
+    return _record_from(arrays, from_cache=False)
+
+
+def _record_from(z, from_cache):
+    files = list(z.files) if hasattr(z, "files") else list(z)
+    state = {k[6:]: np.array(z[k]) for k in files if k.startswith("state/")}
+    history = {k[8:]: np.array(z[k]) for k in files if k.startswith("history/")}
+    snaps = {}
+    for k in files:
+        if k.startswith("snap/"):
+            _, i, f = k.split("/")
+            val = np.array(z[k])
+            snaps.setdefault(i, {})[f] = float(val) if f == "t" else val
+    return RunRecord(state=state, history=history, snapshots=[snaps[i] for i in sorted(snaps)],
+                     dts=np.array(z["dts"]), summary=json.loads(str(z["summary"])),
+                     meta=json.loads(str(z["meta"])), wall_time=float(z["wall_time"]),
+                     from_cache=from_cache)

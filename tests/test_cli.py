@@ -51,7 +51,7 @@ def test_set_overrides_parameters(tmp_path):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["run", "sodd"], "unknown scene 'sodd'; known scenes: collision, planet-collision, planet-relax, sod, sod-lab, sod-lab-inviscid"),
+    (["run", "sodd"], "unknown scene 'sodd'; known scenes: collision, planet-collision, planet-evolve, planet-relax, sod, sod-lab, sod-lab-inviscid"),
     (["run", "sod-lab", "--set", "alpah=2"], "scene 'sod-lab' has no parameter 'alpah'; known parameters: n_left"),
     (["run", "sod-lab", "--set", "alpha=fast"], "parameter 'alpha' expects a number, got 'fast'"),
     (["run", "sod-lab", "--set", "n_steps=2.5"], "parameter 'n_steps' expects an integer"),
