@@ -18,8 +18,11 @@ parts:
     chapters:
       - file: book/project2
       - file: notebooks/09_gravity
+      - file: notebooks/10_building_a_planet
+      - file: notebooks/11_planetary_collisions
   - caption: Going further
     chapters:
       - file: notebooks/03_choosing_a_kernel
+      - file: notebooks/12_hard_cases
       - file: book/performance
       - file: book/references

@@ -72,18 +72,30 @@ class Particles:
     """
 
     def __init__(self, x, m, h, v=None, e=None):
-        x = as_positions(x)
+        try:
+            x = as_positions(x)
+        except (TypeError, ValueError) as exc:
+            raise SceneError(f"particle positions x: {exc}") from None
         n, d = x.shape
         if n == 0:
             raise SceneError("a scene needs at least one particle (N = 0)")
-        v = np.zeros_like(x) if v is None else np.asarray(v, dtype=np.float64).reshape(n, -1)
+        try:
+            v = np.zeros_like(x) if v is None else np.asarray(v, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise SceneError(f"particle velocities v must be numbers, got {v!r}") from None
+        if v.shape != x.shape and v.size == x.size:
+            v = v.reshape(x.shape)
         if v.shape != x.shape:
             raise SceneError(f"velocities have shape {v.shape}, positions {x.shape}")
         self.fields = {"x": x.copy(), "v": np.ascontiguousarray(v, dtype=np.float64).copy()}
         for name, value in (("m", m), ("h", h), ("e", e)):
             if value is None:
                 continue
-            arr = np.ascontiguousarray(np.broadcast_to(np.asarray(value, dtype=np.float64), (n,))).copy()
+            try:
+                arr = np.ascontiguousarray(np.broadcast_to(np.asarray(value, dtype=np.float64), (n,))).copy()
+            except (TypeError, ValueError):
+                raise SceneError(f"particle field {name!r} must be a number or {n} numbers (one per "
+                                 f"particle), got {np.shape(value) if np.ndim(value) else repr(value)}") from None
             if not np.all(np.isfinite(arr)):
                 raise SceneError(f"particle field {name!r} contains NaN or inf")
             if name in ("m", "h") and np.any(arr <= 0):
@@ -145,7 +157,9 @@ class TimeControl:
         self.cfl = positive("cfl", self.cfl)
         self.dt_max = positive("dt_max", self.dt_max)
         self.stop_kinetic_fraction = positive("stop_kinetic_fraction", self.stop_kinetic_fraction)
-        if not (isinstance(self.stop_after, (int, float)) and self.stop_after >= 0):
+        if isinstance(self.stop_after, bool) or not (
+                isinstance(self.stop_after, (int, float, np.integer, np.floating))
+                and math.isfinite(self.stop_after) and self.stop_after >= 0):
             raise SceneError(f"time control: stop_after must be a number >= 0, got {self.stop_after!r}")
         if self.cfl is not None:
             if self.dt is not None:
@@ -268,6 +282,9 @@ class Scene:
         try:
             if isinstance(spec, str):
                 return make_effect(spec)
+            if not (isinstance(spec, (tuple, list)) and len(spec) == 2 and isinstance(spec[1], dict)):
+                raise SceneError(f"an effect is declared as an Effect, a name or (name, {{params}}), "
+                                 f"got {spec!r}")
             name, params = spec
             return make_effect(name, **params)
         except (TypeError, ValueError) as exc:

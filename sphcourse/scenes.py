@@ -24,6 +24,26 @@ from .riemann import exact_solution
 __all__ = ["SCENES", "get_scene", "make_scene", "shock_tube", "sod_lab", "sod_lab_inviscid", "sod"]
 
 
+def _number(name, value):
+    """``value`` as a finite float, or a SceneError naming the parameter."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise SceneError(f"{name} must be a number, got {value!r}")
+    if not np.isfinite(value):
+        raise SceneError(f"{name} must be finite, got {value!r}")
+    return float(value)
+
+
+def _state3(side, state):
+    """A shock-tube state (rho, u, p) of three finite numbers."""
+    try:
+        values = tuple(state)
+    except TypeError:
+        values = ()
+    if len(values) != 3:
+        raise SceneError(f"the {side} state must be three numbers (rho, u, p), got {state!r}")
+    return tuple(_number(f"{side} state {k}", v) for k, v in zip(("rho", "u", "p"), values))
+
+
 def shock_tube(left, right, n_left=320, x_min=-0.6, x_max=0.6, gamma=1.4, eta=1.3,
                viscosity=True, alpha=1.0, beta=1.0, eps=0.1, sound_speed="manual",
                kernel="cubic", integrator="leapfrog", neighbours="cell",
@@ -42,7 +62,14 @@ def shock_tube(left, right, n_left=320, x_min=-0.6, x_max=0.6, gamma=1.4, eta=1.
     per particle), starting from each side's own spacing and capped at twice the
     constant h (the free ends of the tube would otherwise grow h without bound).
     """
-    (rho_l, u_l, p_l), (rho_r, u_r, p_r) = left, right
+    (rho_l, u_l, p_l), (rho_r, u_r, p_r) = _state3("left", left), _state3("right", right)
+    x_min, x_max, eta, gamma = (_number(k, v) for k, v in
+                                (("x_min", x_min), ("x_max", x_max), ("eta", eta), ("gamma", gamma)))
+    if not gamma > 1:
+        raise SceneError(f"gamma must be > 1, got {gamma!r}")
+    for flag, value in (("viscosity", viscosity), ("variable_h", variable_h)):
+        if not isinstance(value, (bool, np.bool_)):
+            raise SceneError(f"{flag} must be True or False, got {value!r}")
     if not (isinstance(n_left, (int, np.integer)) and not isinstance(n_left, bool) and n_left > 0):
         raise SceneError(f"n_left must be a positive integer, got {n_left!r}")
     if not (rho_l > 0 and rho_r > 0 and p_l >= 0 and p_r >= 0):
@@ -230,6 +257,9 @@ def planet_scene(planet, name, description, relax=False, gamma=2.0, eta=1.2, tau
     """
     from .planets import G
 
+    gamma, eta = _number("gamma", gamma), _number("eta", eta)
+    if not (gamma > 1 and eta > 0):
+        raise SceneError(f"planet scene needs gamma > 1 and eta > 0, got gamma = {gamma!r}, eta = {eta!r}")
     M = float(planet.m.sum())
     R = planet.radius()
     t_dyn = float(np.sqrt(R**3 / (G * M)))
@@ -330,7 +360,7 @@ def collision_scene(planet, v_rel=None, impact_parameter=0.0, separation=1.5, sp
     R = float(np.max(np.linalg.norm(x0, axis=1)))
     if not (separation > 0 and impact_parameter >= 0):
         raise SceneError("separation must be > 0 and impact_parameter >= 0")
-    v = mutual_escape_speed(M, R, M, R) if v_rel is None else float(v_rel)
+    v = mutual_escape_speed(M, R, M, R) if v_rel is None else _number("v_rel", v_rel)
     if not v >= 0:
         raise SceneError(f"v_rel must be >= 0, got {v_rel!r}")
     if spin_period is not None:
@@ -376,7 +406,7 @@ def planet_collision(file="Planet1035.dat", v_rel_over_escape=1.0, impact_parame
     planet = read_planet(path)
     M = float(planet.m.sum())
     R = planet.radius()
-    v = v_rel_over_escape * mutual_escape_speed(M, R, M, R)
+    v = _number("v_rel_over_escape", v_rel_over_escape) * mutual_escape_speed(M, R, M, R)
     return collision_scene(planet, v_rel=v, impact_parameter=impact_parameter, separation=separation,
                            spin_period=spin_period, t_end=t_end, cfl=cfl, gravity=gravity, theta=theta)
 

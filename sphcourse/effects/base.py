@@ -51,6 +51,8 @@ class Param:
         if self.kind is float and isinstance(value, (int, float, np.floating, np.integer)) \
                 and not isinstance(value, bool):
             value = float(value)
+            if not np.isfinite(value):
+                raise ValueError(f"{owner}: parameter {name!r} must be finite, got {value!r}")
         elif self.kind is int and isinstance(value, (int, np.integer)) and not isinstance(value, bool):
             value = int(value)
         elif not isinstance(value, self.kind):
