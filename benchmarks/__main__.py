@@ -130,37 +130,50 @@ def _lattice_scene(n1, n_steps, seed=0):
                  TimeControl(dt=1e-5, n_steps=n_steps))
 
 
-def bench_sph_3d(n1_list, n_steps, thread_n1):
-    """3-D SPH (density, EOS, pressure, viscosity and the neighbour search) per step."""
+def bench_sph_3d(n1_list, n_steps, thread_n1, repeats=3):
+    """3-D SPH (density, EOS, pressure, viscosity and the neighbour search) per step.
+
+    Interference from other processes only ever adds time, so every number is the best of
+    ``repeats`` runs; one thread and all threads are run alternately, so that a busy spell
+    of the machine hits both alike.
+    """
     import numba
 
+    load_start = os.getloadavg()
     rows = []
     for n1 in n1_list:
         run(_lattice_scene(n1, 1))
-        res = run(_lattice_scene(n1, n_steps))
+        res = min((run(_lattice_scene(n1, n_steps)) for _ in range(repeats)), key=lambda r: r.wall_time)
         evals = n_steps + 1
         n = n1**3
         rows.append({"particles": n, "time_per_step_s": res.wall_time / evals,
                      "particle_steps_per_s": n * evals / res.wall_time,
-                     "per_part_ms": {k: v / evals * 1e3 for k, v in res.timings.items()}})
+                     "per_part_ms": {k: v / evals * 1e3 for k, v in res.timings.items()},
+                     "best_of": repeats})
     threads = {}
     full = numba.get_num_threads()
+    counts = sorted({1, full})
     for n1 in thread_n1:
-        out = {}
-        for nt in sorted({1, full}):
+        best = {nt: float("inf") for nt in counts}
+        for nt in counts:
             numba.set_num_threads(nt)
             run(_lattice_scene(n1, 1))
-            t, _ = median_time(lambda: run(_lattice_scene(n1, n_steps)), 3)
-            out[nt] = t
+        for _ in range(repeats):
+            for nt in counts:
+                numba.set_num_threads(nt)
+                t0 = time.perf_counter()
+                run(_lattice_scene(n1, n_steps))
+                best[nt] = min(best[nt], time.perf_counter() - t0)
         numba.set_num_threads(full)
-        threads[n1**3] = {"one_thread_s": out[1], "all_threads_s": out[full], "threads": full,
-                          "speedup": out[1] / out[full]}
+        threads[n1**3] = {"one_thread_s": best[1], "all_threads_s": best[full], "threads": full,
+                          "speedup": best[1] / best[full], "best_of": repeats}
     from sphcourse.neighbours import neighbour_lists
     sc = _lattice_scene(n1_list[-1], 1)
     f = sc.particles.fields
     nbrs = neighbour_lists(f["x"], f["h"], 2.0)
     return {"rows": rows, "threads": threads,
-            "neighbours_per_particle": float(nbrs.idx.size / f["x"].shape[0])}
+            "neighbours_per_particle": float(nbrs.idx.size / f["x"].shape[0]),
+            "load_average": {"start": list(load_start), "end": list(os.getloadavg())}}
 
 
 def machine():
@@ -206,17 +219,25 @@ def markdown(res):
     if s3:
         lines += ["**3-D SPH step (jittered lattice, "
                   f"{s3['neighbours_per_particle']:.0f} neighbours per particle; density, EOS, pressure, "
-                  "viscosity and neighbour search)**", "",
-                  "| particles | time per step (ms) | particle-steps / s | of which neighbour search (ms) |",
-                  "|---|---|---|---|"]
+                  f"viscosity and neighbour search; best of {s3['rows'][0].get('best_of', 1)} runs)**", "",
+                  "| particles | time per step (ms) | particle-steps / s | neighbour search (ms) "
+                  "| density (ms) | pressure (ms) | viscosity (ms) |",
+                  "|---|---|---|---|---|---|---|"]
         for r in s3["rows"]:
+            part = r["per_part_ms"]
             lines.append(f"| {r['particles']} | {r['time_per_step_s'] * 1e3:.1f} | "
                          f"{r['particle_steps_per_s']:.3g} | "
-                         f"{r['per_part_ms'].get('neighbour_search', 0):.1f} |")
+                         f"{part.get('neighbour_search', 0):.1f} | {part.get('density_summation', 0):.1f} | "
+                         f"{part.get('pressure_force', 0):.1f} | {part.get('monaghan_viscosity', 0):.1f} |")
         lines += ["", "| particles | 1 thread (s) | all threads (s) | speed-up |", "|---|---|---|---|"]
         for n, t in s3["threads"].items():
             lines.append(f"| {n} | {t['one_thread_s']:.3f} | {t['all_threads_s']:.3f} "
                          f"({t['threads']}) | {t['speedup']:.2f}x |")
+        la = s3.get("load_average")
+        if la:
+            lines += ["", f"Load average {', '.join(f'{v:.2f}' for v in la['start'])} at the start, "
+                          f"{', '.join(f'{v:.2f}' for v in la['end'])} at the end (other processes on the "
+                          "machine slow the threaded runs most)."]
         lines.append("")
     if res.get("gravity_md"):
         lines += [res["gravity_md"], ""]

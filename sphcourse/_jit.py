@@ -8,6 +8,10 @@ Every compiled kernel in :mod:`sphcourse` is decorated with :func:`jit` or
   seconds; later sessions start fast);
 * ``fastmath=False`` — no reassociation of floating-point sums, so results do
   not depend on compiler whims;
+* ``error_model="numpy"`` — a float division by zero gives inf or nan as in numpy
+  instead of raising ``ZeroDivisionError``. Python's model puts a test and a branch
+  in front of every division, which keeps LLVM from vectorising any loop that
+  divides; the results of divisions by non-zero numbers are the same in both models;
 * parallel loops (``prange``) only write to per-particle slots, never reduce
   into a shared accumulator, so results are independent of the thread count.
 """
@@ -17,11 +21,12 @@ import numba
 
 FASTMATH = False
 CACHE = True
+ERROR_MODEL = "numpy"
 
 
 def jit(func=None, **overrides):
     """Compile ``func`` in nopython mode with the library's flags."""
-    opts = dict(cache=CACHE, fastmath=FASTMATH, nogil=True)
+    opts = dict(cache=CACHE, fastmath=FASTMATH, error_model=ERROR_MODEL, nogil=True)
     opts.update(overrides)
     if func is None:
         return lambda f: numba.njit(**opts)(f)

@@ -119,6 +119,70 @@ def _dist2(x, i, j):
     return acc
 
 
+@jit(inline="always")
+def _pow_dim(x, d):
+    """x**d for d in 1..3 without a loop, so that a pair loop around it can be vectorised.
+
+    The same products as :func:`_ipow` (((1 x) x) x), hence the same result.
+    """
+    out = x
+    if d > 1:
+        out = out * x
+    if d > 2:
+        out = out * x
+    return out
+
+
+@jit(inline="always")
+def _lane_sum(a, n):
+    """a[0] + ... + a[n-1] in four interleaved partial sums, ((s0 + s1) + (s2 + s3)).
+
+    A fixed order (it depends only on n), so the result is reproducible and independent of
+    the thread count; four chains instead of one hide the latency of the additions.
+    """
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    s3 = 0.0
+    k = 0
+    while k + 4 <= n:
+        s0 += a[k]
+        s1 += a[k + 1]
+        s2 += a[k + 2]
+        s3 += a[k + 3]
+        k += 4
+    if k < n:
+        s0 += a[k]
+    if k + 1 < n:
+        s1 += a[k + 1]
+    if k + 2 < n:
+        s2 += a[k + 2]
+    return (s0 + s1) + (s2 + s3)
+
+
+@jit(inline="always")
+def _lane_dot(a, b, n):
+    """a[0] b[0] + ... + a[n-1] b[n-1], summed in the order of :func:`_lane_sum`."""
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    s3 = 0.0
+    k = 0
+    while k + 4 <= n:
+        s0 += a[k] * b[k]
+        s1 += a[k + 1] * b[k + 1]
+        s2 += a[k + 2] * b[k + 2]
+        s3 += a[k + 3] * b[k + 3]
+        k += 4
+    if k < n:
+        s0 += a[k] * b[k]
+    if k + 1 < n:
+        s1 += a[k + 1] * b[k + 1]
+    if k + 2 < n:
+        s2 += a[k + 2] * b[k + 2]
+    return (s0 + s1) + (s2 + s3)
+
+
 @jit
 def _w_array(kid, dim, sigma, r, h, out):
     for k in range(r.size):

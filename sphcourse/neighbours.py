@@ -10,8 +10,9 @@ the list of pairs :math:`(i, j)` with :math:`|\mathbf{x}_i - \mathbf{x}_j|
     and time.
 ``"cell"``
     a compiled cell list (linked-cell method): particles are binned into
-    cubes of side :math:`\ge R`, and only the :math:`3^d` surrounding cells
-    are searched. :math:`O(N + \text{pairs})` memory and time. The default.
+    cubes of side :math:`\ge R/2`, and only the :math:`5^d` surrounding cells
+    are searched, in one parallel pass. :math:`O(N + \text{pairs})` memory and
+    time. The default.
 ``"kdtree"``
     :class:`scipy.spatial.cKDTree` ``query_pairs``.
 
@@ -204,8 +205,7 @@ def cell_pairs(x, radius):
         return Pairs(np.zeros(0, np.int64), np.zeros(0, np.int64))
     # the solver's cell lists with h = radius and support 1: r <= (radius + radius) / 2 exactly
     n = x.shape[0]
-    fn = _cell_lists_parallel if n >= PARALLEL_MIN_N else _cell_lists_serial
-    offsets, idx = fn(x, np.full(n, radius), 1.0, max(64, 2 * n), False)
+    offsets, idx = _cell_lists(x, np.full(n, radius), 1.0, max(64, 2 * n), False)
     pi, pj = _lists_to_pairs(offsets, idx)
     return Pairs(pi, pj)
 
@@ -295,74 +295,271 @@ class Neighbours(NamedTuple):
         return np.diff(self.offsets)
 
 
-def _cell_lists(x, h, support, max_cells, gather):
-    n, d = x.shape
-    hmax = 0.0
-    for i in range(n):
-        if h[i] > hmax:
-            hmax = h[i]
-    # cells of half the search radius, searched two cells deep: 5^3 half-size cells hold
-    # about 42 % fewer candidates than 3^3 full-size ones
-    lo, side, nc, cell_of, start, order = _bin_particles(x, 0.5 * support * hmax, max_cells)
-    # copies in cell order: the inner loop then reads contiguous memory
-    xs = np.empty((n, d))
-    hs = np.empty(n)
-    for s in range(n):
-        for k in range(d):
-            xs[s, k] = x[order[s], k]
-        hs[s] = h[order[s]]
-    counts = np.zeros(n, np.int64)
-    dummy = np.zeros(1, np.int64)
-    for s in prange(n):
-        counts[order[s]] = _visit_sorted(s, xs, hs, support, nc, cell_of[order[s]], start, order,
-                                         dummy, -1, gather)
-    offsets = np.zeros(n + 1, np.int64)
-    for i in range(n):
-        offsets[i + 1] = offsets[i] + counts[i]
-    idx = np.empty(offsets[n], np.int64)
-    for s in prange(n):
-        i = order[s]
-        b = offsets[i]
-        _visit_sorted(s, xs, hs, support, nc, cell_of[i], start, order, idx, b, gather)
-    return offsets, idx
+# The cell-list builder: one pass over the candidates, straight into per-block buffers.
+#
+# Particles are binned into cells of half the search radius (searched two cells deep: 5^3
+# half-size cells hold about 42 % fewer candidates than 3^3 full-size ones) and copied in
+# cell order, so the candidates of a particle are 25 contiguous runs of the sorted arrays
+# ("rows": 5 cells along the last axis are neighbours in memory). The grid is cut into
+# blocks of whole cells; each block writes the lists of its particles one after another
+# into its own stretch of a buffer, without a separate counting pass (the old count-then-fill
+# scheme tested every candidate twice). A block whose stretch turns out too small (only for
+# strongly clustered particles: in 3-D the stretch holds 3/8 of the block's candidates) is
+# redone exactly: counted, then written into a second buffer. A last parallel copy puts the
+# lists in particle order. Within a list the neighbours come in the visiting order (rows in
+# cell order, each in ascending sorted position), which depends only on the positions, never
+# on the number of threads or the blocks: the lists are the same as the old scheme's.
+
+_REACH = 2          # cells of half the search radius, searched two cells deep
+_MAX_ROWS = (2 * _REACH + 1) ** 2
+_BLOCKS = 32        # blocks of about N / 32 particles: work for every thread, few stretch ends
 
 
 @jit(inline="always")
-def _visit_sorted(s, xs, hs, support, nc, c, start, order, out, base, gather):
-    """Count (base < 0) or write the neighbours (original indices) of sorted particle s.
-
-    Criterion r <= support (h_s + h_t) / 2, or r <= support h_s when ``gather``.
-    """
-    d = xs.shape[1]
+def _rows(c, nc, start, t0, t1):
+    """The candidate runs of cell c: sorted positions [t0[r], t1[r]); returns their number."""
     c2 = c % nc[2]
     c1 = (c // nc[2]) % nc[1]
     c0 = c // (nc[2] * nc[1])
-    half = 0.5 * support
-    h_s = hs[s]
-    count = 0
-    for a0 in range(max(c0 - 2, 0), min(c0 + 3, nc[0])):
-        for a1 in range(max(c1 - 2, 0), min(c1 + 3, nc[1])):
+    nr = 0
+    for a0 in range(max(c0 - _REACH, 0), min(c0 + _REACH + 1, nc[0])):
+        for a1 in range(max(c1 - _REACH, 0), min(c1 + _REACH + 1, nc[1])):
             cell0 = (a0 * nc[1] + a1) * nc[2]
             # the cells a2 = c2-2 .. c2+2 are contiguous in the sorted arrays
-            lo_cell = cell0 + max(c2 - 2, 0)
-            hi_cell = cell0 + min(c2 + 3, nc[2])
-            for t in range(start[lo_cell], start[hi_cell]):
-                if t == s:
-                    continue
-                dk = xs[s, 0] - xs[t, 0]
-                acc = dk * dk
-                for k in range(1, d):
-                    dk = xs[s, k] - xs[t, k]
-                    acc += dk * dk
-                rad = support * h_s if gather else half * (h_s + hs[t])
-                if acc <= rad * rad:
-                    if base >= 0:
-                        out[base + count] = order[t]
-                    count += 1
-    return count
+            lo = start[cell0 + max(c2 - _REACH, 0)]
+            hi = start[cell0 + min(c2 + _REACH + 1, nc[2])]
+            if hi > lo:
+                t0[nr] = lo
+                t1[nr] = hi
+                nr += 1
+    return nr
 
 
-_cell_lists_serial, _cell_lists_parallel = serial_and_parallel(_cell_lists)
+@jit(inline="always")
+def _scan(s, nr, t0, t1, xs, hs, support, gather, rc2, out, p, store):
+    """Neighbours of sorted particle s among the runs: with ``store`` their sorted positions
+    go to out[p], out[p+1], ...; returns p plus their number.
+
+    Criterion r <= support (h_s + h_t) / 2, or r <= support h_s when ``gather``; the squared
+    distance is summed over the axes in order, as in every other search. ``rc2 > 0`` is the
+    squared radius when all h are equal (the same number the general criterion computes).
+    """
+    xs0 = xs[0]
+    xs1 = xs[1]
+    xs2 = xs[2]
+    xi0 = xs0[s]
+    xi1 = xs1[s]
+    xi2 = xs2[s]
+    h_s = hs[s]
+    half = 0.5 * support
+    rg = support * h_s
+    rg2 = rg * rg
+    for r in range(nr):
+        for t in range(t0[r], t1[r]):
+            e = xi0 - xs0[t]
+            acc = e * e
+            e = xi1 - xs1[t]          # missing axes are zero: adding 0.0 changes nothing
+            acc += e * e
+            e = xi2 - xs2[t]
+            acc += e * e
+            if rc2 > 0.0:
+                ok = acc <= rc2
+            elif gather:
+                ok = acc <= rg2
+            else:
+                rad = half * (h_s + hs[t])
+                ok = acc <= rad * rad
+            if store:
+                out[p] = t            # written always, kept only if ok: no branch to mispredict
+            p += ok & (t != s)
+    return p
+
+
+def _prepare_blocks(x, h, order, nc, start, cstart, xs, hs, bound, most):
+    """Per block: copy its particles in cell order (xs[k, s], hs[s]; missing axes stay 0),
+    count its candidates (an upper bound on its list entries) and the most candidates one
+    of its particles has."""
+    d = x.shape[1]
+    for b in prange(cstart.size - 1):
+        for s in range(start[cstart[b]], start[cstart[b + 1]]):
+            i = order[s]
+            for k in range(d):
+                xs[k, s] = x[i, k]
+            hs[s] = h[i]
+        t0 = np.empty(_MAX_ROWS, np.int64)
+        t1 = np.empty(_MAX_ROWS, np.int64)
+        tot = 0
+        top = 0
+        for c in range(cstart[b], cstart[b + 1]):
+            m = start[c + 1] - start[c]
+            if m == 0:
+                continue
+            nr = _rows(c, nc, start, t0, t1)
+            one = 0
+            for r in range(nr):
+                one += t1[r] - t0[r]
+            tot += m * one
+            top = max(top, one)
+        bound[b] = tot
+        most[b] = top
+
+
+@jit
+def _fill_block(b, p, end, xs, hs, nc, start, support, gather, rc2, cstart, buf, pos, cnt):
+    """Lists of the particles of block b into buf[p:end]; False if that is too small.
+
+    pos[s], cnt[s]: where the list of sorted particle s starts in buf and its length.
+    (A function of its own, called from the parallel loop: compiled like serial code.)
+    """
+    t0 = np.empty(_MAX_ROWS, np.int64)
+    t1 = np.empty(_MAX_ROWS, np.int64)
+    for c in range(cstart[b], cstart[b + 1]):
+        if start[c + 1] == start[c]:
+            continue
+        nr = _rows(c, nc, start, t0, t1)
+        tot = 0
+        for r in range(nr):
+            tot += t1[r] - t0[r]
+        if p + tot * (start[c + 1] - start[c]) > end:
+            # the cell might not fit: check particle by particle (each may write tot entries)
+            for s in range(start[c], start[c + 1]):
+                if p + tot > end:
+                    return False
+                q = _scan(s, nr, t0, t1, xs, hs, support, gather, rc2, buf, p, True)
+                pos[s] = p
+                cnt[s] = q - p
+                p = q
+        else:
+            for s in range(start[c], start[c + 1]):
+                q = _scan(s, nr, t0, t1, xs, hs, support, gather, rc2, buf, p, True)
+                pos[s] = p
+                cnt[s] = q - p
+                p = q
+    return True
+
+
+@jit
+def _count_block(b, xs, hs, nc, start, support, gather, rc2, cstart, cnt):
+    """List lengths of the particles of block b (the exact fallback)."""
+    t0 = np.empty(_MAX_ROWS, np.int64)
+    t1 = np.empty(_MAX_ROWS, np.int64)
+    for c in range(cstart[b], cstart[b + 1]):
+        if start[c + 1] == start[c]:
+            continue
+        nr = _rows(c, nc, start, t0, t1)
+        for s in range(start[c], start[c + 1]):
+            cnt[s] = _scan(s, nr, t0, t1, xs, hs, support, gather, rc2, cnt, 0, False)
+
+
+def _fill_blocks(xs, hs, nc, start, support, gather, rc2, cstart, which, cap, buf, pos, cnt,
+                 over):
+    """Lists of the particles of blocks ``which[k]`` into buf[cap[k]:cap[k+1]]; over[k] is
+    set (and the block left unfinished) if its stretch is too small."""
+    for k in prange(which.size):
+        over[k] = not _fill_block(which[k], cap[k], cap[k + 1], xs, hs, nc, start, support,
+                                  gather, rc2, cstart, buf, pos, cnt)
+
+
+def _count_blocks(xs, hs, nc, start, support, gather, rc2, cstart, which, cnt):
+    """List lengths of the particles of blocks ``which[k]``."""
+    for k in prange(which.size):
+        _count_block(which[k], xs, hs, nc, start, support, gather, rc2, cstart, cnt)
+
+
+def _assemble(order, pos, cnt, redone, buf, buf2, offsets, idx):
+    """Copy every list from its block's buffer to its place in particle order, turning sorted
+    positions into particle indices."""
+    for s in prange(order.size):
+        src = buf2 if redone[s] else buf
+        q = pos[s]
+        o = offsets[order[s]]
+        for k in range(cnt[s]):
+            idx[o + k] = order[src[q + k]]
+
+
+_prepare_blocks_serial, _prepare_blocks_parallel = serial_and_parallel(_prepare_blocks)
+_fill_blocks_serial, _fill_blocks_parallel = serial_and_parallel(_fill_blocks)
+_count_blocks_serial, _count_blocks_parallel = serial_and_parallel(_count_blocks)
+_assemble_serial, _assemble_parallel = serial_and_parallel(_assemble)
+
+
+@jit
+def _make_blocks(start, per):
+    """Cut the cells into blocks of consecutive whole cells holding >= ``per`` particles."""
+    ncell = start.size - 1
+    cstart = np.empty(start[ncell] // max(per, 1) + 2, np.int64)
+    cstart[0] = 0
+    nb = 0
+    for c in range(ncell):
+        if start[c + 1] - start[cstart[nb]] >= per:
+            nb += 1
+            cstart[nb] = c + 1
+    if cstart[nb] < ncell:
+        nb += 1
+        cstart[nb] = ncell
+    return cstart[:nb + 1].copy()
+
+
+def _cell_lists(x, h, support, max_cells, gather):
+    """Full neighbour lists (offsets, idx) by the cell list; see the comment above."""
+    n, d = x.shape
+    par = n >= PARALLEL_MIN_N
+    lo, side, nc, cell_of, start, order = _bin_particles(x, 0.5 * support * float(h.max()),
+                                                         max_cells)
+    # the large arrays are allocated by numpy, which asks for huge pages: far fewer page
+    # faults than numba's allocator when they are first written
+    xs = np.zeros((3, n))
+    hs = np.empty(n)
+    cstart = _make_blocks(start, max(64, -(-n // _BLOCKS)))
+    nb = cstart.size - 1
+    bound = np.empty(nb, np.int64)
+    most = np.empty(nb, np.int64)
+    (_prepare_blocks_parallel if par else _prepare_blocks_serial)(x, h, order, nc, start, cstart,
+                                                                  xs, hs, bound, most)
+    # a block's stretch: all its candidates in 1-D and 2-D (where most candidates are
+    # neighbours), 3/8 of them in 3-D (uniform particles: 27 % are), at most 512 a particle;
+    # a tight stretch matters: the kernel zeroes every page the block touches
+    members = start[cstart[1:]] - start[cstart[:-1]]
+    want = 3 * bound // 8 if d == 3 else bound
+    cap = np.zeros(nb + 1, np.int64)
+    np.cumsum(np.minimum(bound, np.minimum(want, 512 * members) + 256), out=cap[1:])
+    pos_type = np.int32 if n < 2**31 else np.int64       # sorted positions: half the bytes
+    buf = np.empty(int(cap[-1]), pos_type)
+    pos = np.empty(n, np.int64)
+    cnt = np.empty(n, np.int64)
+    over = np.zeros(nb, np.bool_)
+    fill = _fill_blocks_parallel if par else _fill_blocks_serial
+    which = np.arange(nb)
+    support = float(support)
+    gather = bool(gather)
+    rc2 = 0.0
+    if not gather and hs[0] == hs.min() == hs.max():       # one h: a fixed radius
+        rad = 0.5 * support * (hs[0] + hs[0])
+        rc2 = rad * rad
+    fill(xs, hs, nc, start, support, gather, rc2, cstart, which, cap, buf, pos, cnt, over)
+    redone = np.zeros(n, np.bool_)
+    buf2 = np.zeros(0, pos_type)
+    if over.any():                      # strongly clustered: count those blocks exactly
+        which = np.flatnonzero(over)
+        (_count_blocks_parallel if par else _count_blocks_serial)(
+            xs, hs, nc, start, support, gather, rc2, cstart, which, cnt)
+        cap2 = np.zeros(which.size + 1, np.int64)
+        for k, b in enumerate(which):
+            s0, s1 = start[cstart[b]], start[cstart[b + 1]]
+            cap2[k + 1] = cap2[k] + cnt[s0:s1].sum() + most[b]   # room for the last scan
+            redone[s0:s1] = True
+        buf2 = np.empty(int(cap2[-1]), pos_type)
+        over2 = np.zeros(which.size, np.bool_)
+        fill(xs, hs, nc, start, support, gather, rc2, cstart, which, cap2, buf2, pos, cnt, over2)
+        assert not over2.any()
+    counts = np.empty(n, np.int64)
+    counts[order] = cnt
+    offsets = np.zeros(n + 1, np.int64)
+    np.cumsum(counts, out=offsets[1:])
+    idx = np.empty(int(offsets[-1]), np.int64)
+    (_assemble_parallel if par else _assemble_serial)(order, pos, cnt, redone, buf, buf2,
+                                                      offsets, idx)
+    return offsets, idx
 
 
 @jit
@@ -441,8 +638,7 @@ def neighbour_lists(x, h, support=2.0, method="cell", gather=False):
     if n < 2:
         return Neighbours(np.zeros(n + 1, np.int64), np.zeros(0, np.int64))
     if method == "cell":
-        fn = _cell_lists_parallel if n >= PARALLEL_MIN_N else _cell_lists_serial
-        offsets, idx = fn(x, h, float(support), max(64, 2 * n), bool(gather))
+        offsets, idx = _cell_lists(x, h, float(support), max(64, 2 * n), bool(gather))
     else:
         pairs = SEARCHES[method](x, float(support) * float(h.max()))
         offsets, idx = _pairs_to_lists(n, pairs.i, pairs.j, x, h, float(support), bool(gather))

@@ -247,8 +247,13 @@ def _data_file(name):
 
 def planet_scene(planet, name, description, relax=False, gamma=2.0, eta=1.2, tau=0.5,
                  t_end=10.0, cfl=0.3, stop_fraction=1e-4, stop_after=3.0, gravity="brute",
-                 theta=0.5, alpha=1.0, beta=2.0):
+                 theta=0.5, alpha=1.0, beta=2.0, energy_form="asymmetric"):
     """An isolated planet: variable h, ideal gas, pressure, viscosity and self-gravity.
+
+    The pressure heating is in the asymmetric form by default (each particle heated
+    by its own pressure, see :func:`sphcourse.effects.pressure.pressure_force`): with
+    the manual's symmetric form the cold outer particles of a planet that expands
+    after an impact are cooled below zero internal energy.
 
     Times (``tau``, ``t_end``, ``stop_after``) are in units of the dynamical time
     t_dyn = sqrt(R^3 / (G M)) of the planet (R: its outermost particle). With
@@ -265,7 +270,7 @@ def planet_scene(planet, name, description, relax=False, gamma=2.0, eta=1.2, tau
     t_dyn = float(np.sqrt(R**3 / (G * M)))
     effects = [("density_h_solve", {"eta": eta}),
                ("ideal_gas", {"gamma": gamma, "sound_speed": "adiabatic"}),
-               ("pressure_force", {}),
+               ("pressure_force", {"energy_form": energy_form}),
                ("monaghan_viscosity", {"alpha": alpha, "beta": beta}),
                ("self_gravity", {"method": gravity, "theta": theta})]
     if relax:
@@ -279,7 +284,8 @@ def planet_scene(planet, name, description, relax=False, gamma=2.0, eta=1.2, tau
 
 
 def planet_relax(file="Planet1035.dat", gamma=2.0, eta=1.2, tau=0.5, t_end=30.0, cfl=0.3,
-                 stop_fraction=1e-4, stop_after=3.0, gravity="brute", theta=0.5):
+                 stop_fraction=1e-4, stop_after=3.0, gravity="brute", theta=0.5,
+                 energy_form="asymmetric"):
     """Relax a Planet file with damping until E_kin < stop_fraction |E_pot|.
 
     ``file`` is a path, or the name of a planet shipped with the course
@@ -291,11 +297,12 @@ def planet_relax(file="Planet1035.dat", gamma=2.0, eta=1.2, tau=0.5, t_end=30.0,
 
     path = file if Path(file).exists() else _data_file(file)
     if not Path(path).exists():
-        raise SceneError(f"no planet file {file!r} (shipped: Planet1035.dat, Planet5923.dat)")
+        raise SceneError(f"no planet file {file!r} (shipped: {', '.join(shipped_planets())})")
     return planet_scene(read_planet(path), "planet-relax",
                         f"relax {Path(path).name} with damping (tau = {tau} t_dyn)", relax=True,
                         gamma=gamma, eta=eta, tau=tau, t_end=t_end, cfl=cfl,
-                        stop_fraction=stop_fraction, stop_after=stop_after, gravity=gravity, theta=theta)
+                        stop_fraction=stop_fraction, stop_after=stop_after, gravity=gravity, theta=theta,
+                        energy_form=energy_form)
 
 
 SCENES["planet-relax"] = SceneEntry(
@@ -303,7 +310,7 @@ SCENES["planet-relax"] = SceneEntry(
 
 
 def planet_evolve(file="Planet1035.dat", gamma=2.0, eta=1.2, t_end=10.0, cfl=0.3, gravity="brute",
-                  theta=0.5):
+                  theta=0.5, energy_form="asymmetric"):
     """A Planet file left alone (no damping) for ``t_end`` dynamical times.
 
     ``file`` is a path, or the name of a planet shipped with the course; shipped
@@ -317,7 +324,8 @@ def planet_evolve(file="Planet1035.dat", gamma=2.0, eta=1.2, t_end=10.0, cfl=0.3
     if not Path(path).exists():
         raise SceneError(f"no planet file {file!r} (shipped: {', '.join(shipped_planets())})")
     return planet_scene(read_planet(path), "planet-evolve", f"{Path(path).name} left alone (no damping)",
-                        relax=False, gamma=gamma, eta=eta, t_end=t_end, cfl=cfl, gravity=gravity, theta=theta)
+                        relax=False, gamma=gamma, eta=eta, t_end=t_end, cfl=cfl, gravity=gravity, theta=theta,
+                        energy_form=energy_form)
 
 
 SCENES["planet-evolve"] = SceneEntry(
@@ -341,7 +349,7 @@ def mutual_escape_speed(M1, R1, M2, R2):
 
 def collision_scene(planet, v_rel=None, impact_parameter=0.0, separation=1.5, spin_period=None,
                     t_end=3.0, cfl=0.3, gamma=2.0, eta=1.2, gravity="brute", theta=0.5,
-                    name="planet-collision"):
+                    name="planet-collision", energy_form="asymmetric"):
     r"""Two copies of ``planet`` sent at each other, in their centre-of-mass frame.
 
     The planets (radius R each, from the outermost particle) start ``separation``
@@ -381,7 +389,7 @@ def collision_scene(planet, v_rel=None, impact_parameter=0.0, separation=1.5, sp
     t_contact = max(d - 2 * R, 0.0) / v if v > 0 else 1.0
     effects = [("density_h_solve", {"eta": eta}),
                ("ideal_gas", {"gamma": gamma, "sound_speed": "adiabatic"}),
-               ("pressure_force", {}),
+               ("pressure_force", {"energy_form": energy_form}),
                ("monaghan_viscosity", {"alpha": 1.0, "beta": 2.0}),
                ("self_gravity", {"method": gravity, "theta": theta})]
     return Scene(name, particles, effects, TimeControl(cfl=cfl, t_end=t_end * t_contact),
@@ -392,23 +400,29 @@ def collision_scene(planet, v_rel=None, impact_parameter=0.0, separation=1.5, sp
                        "spin_period": spin_period})
 
 
-def planet_collision(file="Planet1035.dat", v_rel_over_escape=1.0, impact_parameter=0.0,
+def planet_collision(file="relaxed/Planet1035.dat", v_rel_over_escape=1.0, impact_parameter=0.0,
                      separation=1.5, spin_period=None, t_end=3.0, cfl=0.3, gravity="brute",
-                     theta=0.5):
-    """Two copies of a Planet file colliding (relax it first: ``run planet-relax``)."""
+                     theta=0.5, energy_form="asymmetric"):
+    """Two copies of a Planet file colliding at ``v_rel_over_escape`` times the escape speed.
+
+    The default ``file`` is the relaxed 1035-particle planet that ships with the course
+    (``relaxed/Planet1035.dat``, made by ``python -m sphcourse run planet-relax``); a
+    path to any Planet file works (relax it first).
+    """
     from pathlib import Path
 
     from .planets import read_planet
 
     path = file if Path(file).exists() else _data_file(file)
     if not Path(path).exists():
-        raise SceneError(f"no planet file {file!r} (shipped: Planet1035.dat, Planet5923.dat)")
+        raise SceneError(f"no planet file {file!r} (shipped: {', '.join(shipped_planets())})")
     planet = read_planet(path)
     M = float(planet.m.sum())
     R = planet.radius()
     v = _number("v_rel_over_escape", v_rel_over_escape) * mutual_escape_speed(M, R, M, R)
     return collision_scene(planet, v_rel=v, impact_parameter=impact_parameter, separation=separation,
-                           spin_period=spin_period, t_end=t_end, cfl=cfl, gravity=gravity, theta=theta)
+                           spin_period=spin_period, t_end=t_end, cfl=cfl, gravity=gravity, theta=theta,
+                           energy_form=energy_form)
 
 
 SCENES["planet-collision"] = SceneEntry(

@@ -58,12 +58,11 @@ from pathlib import Path
 import numpy as np
 
 from .analysis import l1_errors
-from .effects.base import Effect
 from .engine import Particles, Scene, SceneError, SimulationUnstable, Snapshots, TimeControl, run
 
 __all__ = ["StressResult", "RIEMANN_CASES", "riemann_case", "riemann_exact", "sedov_blast",
            "close_encounter", "planet_collision", "isolated_planet", "clean_stop",
-           "AsymmetricEnergy", "asymmetric_correction", "pressure_effects", "cubic_lattice",
+           "pressure_effects", "cubic_lattice",
            "cached", "CASES", "plot_riemann", "plot_sedov", "plot_encounter", "plot_planets"]
 
 
@@ -158,86 +157,16 @@ def _max_energy_error(history):
     return float(np.max(np.abs(E - E[0])) / abs(E[0]))
 
 
-# --- the asymmetric energy equation --------------------------------------------------------
-class AsymmetricEnergy(Effect):
-    r"""Turns ``pressure_force``'s heating into the asymmetric form (placed right after it).
-
-    ``pressure_force`` adds :math:`\tfrac12\sum_j m_j (p_i/\rho_i^2 + p_j/\rho_j^2)\,
-    \mathbf v_{ij}\cdot\nabla_i W_{ij}` (manual Eqn. 2, third line, with :math:`\Pi = 0`);
-    this effect adds :math:`\tfrac12\sum_j m_j (p_i/\rho_i^2 - p_j/\rho_j^2)\,
-    \mathbf v_{ij}\cdot\nabla_i W_{ij}`, so that the sum is
-
-    .. math::
-
-        \frac{\mathrm de_i}{\mathrm dt} = \frac{p_i}{\rho_i^2}\sum_j m_j\,
-            \mathbf v_{ij}\cdot\nabla_i W_{ij},
-
-    each particle heated or cooled by its *own* pressure only. Summed over particles
-    (each pair seen from both sides) this is the same total as the symmetric form, so
-    energy is conserved exactly as before; but a cold particle next to a hot one is no
-    longer cooled by the hot one's pressure. Pairs use :math:`h_{ij}` of Eqn. (7), as
-    the pressure force does. Vectorised over the neighbour pairs with numpy.
-    """
-
-    name = "asymmetric_energy"
-    summary = "asymmetric pressure heating de_i/dt = (p_i/rho_i^2) sum_j m_j v_ij.grad_i W_ij"
-    equations = "Eqn. 2 (third line), pressure part in the asymmetric form"
-    needs = ("x", "v", "m", "h", "rho", "p")
-    accumulates = ("dedt",)
-    PARAMS = {}
-
-    def compute(self, state, nbrs, ctx):
-        state["dedt"] += asymmetric_correction(state["x"], state["v"], state["m"], state["h"],
-                                               state["rho"], state["p"], nbrs, ctx.kernel, ctx.dim)
-
-
-def asymmetric_correction(x, v, m, h, rho, p, nbrs, kernel, dim):
-    r"""The pair sum that turns the symmetric heating into the asymmetric one.
-
-    :math:`\tfrac12\sum_j m_j (p_i/\rho_i^2 - p_j/\rho_j^2)\,\mathbf v_{ij}\cdot\nabla_i W_{ij}`.
-
-    Parameters
-    ----------
-    x, v : ndarray (N, d)
-    m, h, rho, p : ndarray (N,)
-    nbrs : sphcourse.neighbours.Neighbours
-        Full (symmetric) neighbour lists.
-    kernel : sphcourse.kernels.Kernel
-    dim : int
-
-    Returns
-    -------
-    ndarray (N,)
-        What to add to the symmetric ``dedt`` to obtain the asymmetric one.
-    """
-    n = x.shape[0]
-    q = p / (rho * rho)
-    i = np.repeat(np.arange(n), np.diff(nbrs.offsets))
-    j = nbrs.idx
-    dx = x[i] - x[j]
-    r = np.sqrt(np.sum(dx * dx, axis=1))
-    dw = kernel.dWdr(r, 0.5 * (h[i] + h[j]), dim)
-    safe = np.where(r > 0, r, 1.0)
-    vdx = np.sum((v[i] - v[j]) * dx, axis=1) * np.where(r > 0, dw / safe, 0.0)
-    return np.bincount(i, weights=0.5 * m[j] * (q[i] - q[j]) * vdx, minlength=n)
-
-
 def pressure_effects(energy_form="symmetric"):
     """The pressure force with the energy equation in the manual's symmetric or the asymmetric form.
 
-    Returns a list of effect declarations for a :class:`~sphcourse.engine.Scene`. Uses
-    ``pressure_force(energy_form=...)`` where the library's pressure effect offers that
-    parameter, else ``pressure_force`` followed by :class:`AsymmetricEnergy`.
+    Returns a list of effect declarations for a :class:`~sphcourse.engine.Scene`:
+    ``pressure_force`` with its ``energy_form`` parameter (see
+    :func:`sphcourse.effects.pressure.pressure_force`).
     """
-    from .effects import effect_class
-
-    if energy_form == "symmetric":
-        return [("pressure_force", {})]
-    if energy_form != "asymmetric":
+    if energy_form not in ("symmetric", "asymmetric"):
         raise SceneError(f"energy_form must be 'symmetric' or 'asymmetric', got {energy_form!r}")
-    if "energy_form" in effect_class("pressure_force").PARAMS:
-        return [("pressure_force", {"energy_form": "asymmetric"})]
-    return [("pressure_force", {}), AsymmetricEnergy()]
+    return [("pressure_force", {"energy_form": energy_form})]
 
 
 # --- 1-D Riemann problems -------------------------------------------------------------------

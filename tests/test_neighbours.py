@@ -87,3 +87,52 @@ def test_cell_grid_size_is_bounded_by_particle_number():
     lo, side, nc, cell_of, start, order = _bin_particles(x, 1e-3, 2000)
     assert np.prod(nc) <= 2000
     assert start.size == np.prod(nc) + 1 and order.size == 1000
+
+
+def as_list_sets(nbrs):
+    return [set(nbrs.idx[nbrs.offsets[i]:nbrs.offsets[i + 1]].tolist()) for i in range(nbrs.offsets.size - 1)]
+
+
+@pytest.mark.parametrize("dim", (1, 2, 3))
+@pytest.mark.parametrize("gather", (False, True))
+def test_cell_lists_match_brute_force_lists_in_parallel(dim, gather):
+    """Above the parallel threshold, variable h: the same neighbour sets as the brute-force
+    lists, each list without duplicates, and the same arrays for 1 thread and all threads."""
+    import numba
+
+    from sphcourse._jit import PARALLEL_MIN_N
+    from sphcourse.neighbours import neighbour_lists
+
+    rng = np.random.default_rng(10 + dim)
+    n = PARALLEL_MIN_N + 500
+    x = rng.uniform(0, 1, (n, dim))
+    h = rng.uniform(0.6, 1.4, n) * 1.2 / n ** (1 / dim)
+    cell = neighbour_lists(x, h, 2.0, "cell", gather)
+    ref = neighbour_lists(x, h, 2.0, "brute", gather)
+    assert np.array_equal(cell.offsets, ref.offsets)
+    assert as_list_sets(cell) == as_list_sets(ref)
+    saved = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = neighbour_lists(x, h, 2.0, "cell", gather)
+    finally:
+        numba.set_num_threads(saved)
+    assert np.array_equal(one.offsets, cell.offsets) and np.array_equal(one.idx, cell.idx)
+
+
+def test_cell_lists_of_a_dense_clump_are_exact():
+    """Far more neighbours than a uniform distribution has: the blocks' buffers overflow and
+    are rebuilt exactly (counted first); the lists still match the brute-force ones."""
+    from sphcourse._jit import PARALLEL_MIN_N
+    from sphcourse.neighbours import neighbour_lists
+
+    rng = np.random.default_rng(3)
+    n = PARALLEL_MIN_N + 1000
+    x = np.concatenate([rng.normal(0, 1e-3, (n // 2, 3)), rng.uniform(0, 1, (n - n // 2, 3))])
+    x[:10] = 0.0                                   # and a few particles on top of each other
+    h = np.full(n, 0.02)
+    cell = neighbour_lists(x, h, 2.0, "cell")
+    ref = neighbour_lists(x, h, 2.0, "kdtree")
+    assert np.array_equal(cell.offsets, ref.offsets)
+    assert cell.offsets[n // 2] > 0.9 * (n // 2) ** 2          # the clump: everyone sees everyone
+    assert as_list_sets(cell) == as_list_sets(ref)

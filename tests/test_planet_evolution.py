@@ -7,14 +7,6 @@ from sphcourse.planets import make_planet
 from sphcourse.scenes import planet_scene
 
 
-def radius_and_core_density(state):
-    m = state["m"]
-    com = (m[:, None] * state["x"]).sum(axis=0) / m.sum()
-    r = np.linalg.norm(state["x"] - com, axis=1)
-    core = np.argsort(r)[:40]
-    return float(np.percentile(r, 90)), float(state["rho"][core].mean())
-
-
 @pytest.fixture(scope="module")
 def relaxed():
     planet = make_planet(500, method="sea")
@@ -29,22 +21,40 @@ def test_relaxation_stops_by_its_rule(relaxed):
     assert relaxed.summary()["stopped_by"] == relaxed.stopped_by
 
 
-def test_relaxed_planet_is_stable_for_10_dynamical_times(relaxed):
-    """Bounds: 90 % radius and core density drift < 5 %, energy drift < 1e-3, still bound.
+def test_shipped_relaxed_planet_is_what_planet_relax_makes():
+    """sphcourse/data/relaxed/Planet1035.dat is the planet-relax scene's result (positions to
+    1e-6 of the radius: the run is deterministic, the slack is for compiler round-off)."""
+    from sphcourse.planets import read_planet
+    from sphcourse.scenes import _data_file, make_scene
 
-    Measured (1035-particle shipped planet): radius -2.3 %, core density +0.45 %, energy 2.8e-5.
+    res = run(make_scene("planet-relax"))
+    shipped = read_planet(_data_file("relaxed/Planet1035.dat"))
+    R = shipped.radius()
+    assert np.max(np.abs(res.state["x"] - shipped.x)) < 1e-6 * R
+    np.testing.assert_allclose(res.state["rho"], shipped.rho, rtol=1e-6)
+
+
+def test_relaxed_planet_is_stable_for_10_dynamical_times():
+    """The shipped relaxed planet, left alone (no damping) for 10 t_dyn, stays bound and put.
+
+    Bounds: 90 % radius and core density drift < 5 %, energy drift < 1e-3, momentum to
+    round-off. Measured: see the chapter 'Building a planet' and the note in the issue.
     """
-    from sphcourse.planets import Planet
+    from sphcourse.analysis import body_measures
+    from sphcourse.scenes import make_scene
 
-    st = relaxed.state
-    planet = Planet(x=st["x"], v=np.zeros_like(st["x"]), m=st["m"], rho=st["rho"], p=st["p"])
-    res = run(planet_scene(planet, "evolve", "test", relax=False, t_end=10.0))   # in units of t_dyn
+    res = run(make_scene("planet-evolve", file="relaxed/Planet1035.dat", t_end=10.0))
     assert res.t == pytest.approx(10 * res.scene.meta["t_dyn"])
-    r0, rc0 = radius_and_core_density(st)
-    r1, rc1 = radius_and_core_density(res.state)
-    assert abs(r1 / r0 - 1) < 0.05
-    assert abs(rc1 / rc0 - 1) < 0.05
+    st0 = {**res.scene.particles.fields}
+    from sphcourse.planets import read_planet
+    from sphcourse.scenes import _data_file
+
+    st0["rho"] = read_planet(_data_file("relaxed/Planet1035.dat")).rho
+    b0, b1 = body_measures(st0), body_measures(res.state)
+    assert abs(b1["r90"] / b0["r90"] - 1) < 0.05
+    assert abs(b1["rho_core"] / b0["rho_core"] - 1) < 0.05
     assert abs(res.energy_drift()) < 1e-3
     assert res.history["E_total"][-1] < 0                 # bound
     p = res.history["momentum"]
-    assert np.max(np.abs(p - p[0])) < 1e-9 * np.sum(st["m"]) * 1e3   # momentum: round-off of ~1 km/s scale
+    m = st0["m"]
+    assert np.max(np.abs(p - p[0])) < 1e-12 * m.sum() * 1e4   # round-off of a ~10 km/s scale

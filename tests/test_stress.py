@@ -99,7 +99,7 @@ def test_sedov_blast_with_the_symmetric_energy_equation_stops_cleanly():
     assert "energy" in str(info.value) and info.value.particles
 
 
-def test_asymmetric_energy_correction_against_numpy_twin():
+def test_asymmetric_energy_form_against_numpy_twin():
     from sphcourse.effects.eos import ideal_gas
     from sphcourse.effects.pressure import pressure_force
     from sphcourse.kernels import get_kernel
@@ -117,7 +117,9 @@ def test_asymmetric_energy_correction_against_numpy_twin():
     kern = get_kernel("cubic")
     nbrs = neighbour_lists(x, h, kern.support)
     _, de_sym = pressure_force(x, v, m, h, rho, p, nbrs, kern, 3)
-    de = de_sym + stress.asymmetric_correction(x, v, m, h, rho, p, nbrs, kern, 3)
+    a_asym, de = pressure_force(x, v, m, h, rho, p, nbrs, kern, 3, energy_form="asymmetric")
+    a_sym, _ = pressure_force(x, v, m, h, rho, p, nbrs, kern, 3)
+    np.testing.assert_array_equal(a_asym, a_sym)          # the force does not change
     # numpy twin: de_i = p_i / rho_i^2 sum_j m_j v_ij . grad_i W(r_ij, h_ij), all pairs
     dx = x[:, None, :] - x[None, :, :]
     r = np.linalg.norm(dx, axis=-1)

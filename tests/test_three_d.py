@@ -69,3 +69,86 @@ def test_variable_h_in_a_run_and_lists_rebuilt():
     np.testing.assert_allclose(h, 1.2 * (m / rho) ** (1 / 3), rtol=1e-5)
     rep = res.summary()["effect_reports"]["density_h_solve"]
     assert rep["evaluations"] == 4 and rep["unconverged_max"] == 0
+
+
+def _effects(x, v, m, h, e, nbrs, kernel, dim):
+    from sphcourse.effects.density import density_sum
+    from sphcourse.effects.eos import ideal_gas
+    from sphcourse.effects.pressure import pressure_force
+    from sphcourse.effects.viscosity import monaghan_viscosity
+
+    rho = density_sum(x, m, h, nbrs, kernel, dim)
+    p, c = ideal_gas(rho, e, 5 / 3)
+    a_p, de_p = pressure_force(x, v, m, h, rho, p, nbrs, kernel, dim)
+    a_v, de_v, mu = monaghan_viscosity(x, v, m, h, rho, c, nbrs, kernel, dim)
+    return {"rho": rho, "a_p": a_p, "de_p": de_p, "a_v": a_v, "de_v": de_v, "mu": mu}
+
+
+@pytest.mark.parametrize("uniform_h", (True, False))
+def test_parallel_effects_do_not_depend_on_the_thread_count(uniform_h):
+    """Above the parallel threshold: 1 thread, all threads and the serial kernels give the same
+    bits (every particle gathers its own sums in a fixed order). The lists carry a skin, so
+    pairs outside the kernel support are in them and must add nothing."""
+    import numba
+
+    from sphcourse._jit import PARALLEL_MIN_N
+    from sphcourse.effects import density, pressure, viscosity
+    from sphcourse.neighbours import neighbour_lists
+
+    x = lattice(15, 3, jitter=0.1, seed=2)
+    n = len(x)
+    assert n >= PARALLEL_MIN_N
+    rng = np.random.default_rng(5)
+    h = np.full(n, 1.3 / 15) if uniform_h else rng.uniform(0.9, 1.1, n) * 1.3 / 15
+    v = rng.normal(0, 1, x.shape)
+    m = np.full(n, 1.0 / n)
+    e = rng.uniform(1, 2, n)
+    kern = get_kernel("cubic")
+    nbrs = neighbour_lists(x, h * 1.2, kern.support)
+    ref = _effects(x, v, m, h, e, nbrs, kern, 3)
+    saved = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = _effects(x, v, m, h, e, nbrs, kern, 3)
+    finally:
+        numba.set_num_threads(saved)
+    # the serial twins of the parallel kernels (used below PARALLEL_MIN_N)
+    swaps = [(density, "_density_parallel", "_density_serial"), (pressure, "_pressure_parallel", "_pressure_serial"),
+             (viscosity, "_monaghan_parallel", "_monaghan_serial")]
+    kept = [getattr(mod, par) for mod, par, _ in swaps]
+    try:
+        for mod, par, ser in swaps:
+            setattr(mod, par, getattr(mod, ser))
+        serial = _effects(x, v, m, h, e, nbrs, kern, 3)
+    finally:
+        for (mod, par, _), fn in zip(swaps, kept):
+            setattr(mod, par, fn)
+    for key in ref:
+        np.testing.assert_array_equal(one[key], ref[key], err_msg=key)
+        np.testing.assert_array_equal(serial[key], ref[key], err_msg=key)
+    assert np.all(ref["mu"] >= 0) and ref["mu"].max() > 0
+
+
+@pytest.mark.parametrize("kernel", sorted(KERNELS))
+@pytest.mark.parametrize("dim", (2, 3))
+def test_one_smoothing_length_matches_numpy_twins(kernel, dim):
+    """The kernels' fast path for a single h (no division for 1/h_ij) against the numpy twins,
+    with two particles on top of each other (r = 0 adds nothing to the forces)."""
+    from sphcourse import naive
+    from sphcourse.neighbours import neighbour_lists
+
+    rng = np.random.default_rng(dim)
+    n = 150
+    x = rng.uniform(0, 1, (n, dim))
+    x[1] = x[0]
+    v = rng.normal(0, 1, (n, dim))
+    m = rng.uniform(0.5, 1.5, n) / n
+    h = np.full(n, {2: 0.12, 3: 0.25}[dim])
+    e = rng.uniform(1, 3, n)
+    kern = get_kernel(kernel)
+    out = _effects(x, v, m, h, e, neighbour_lists(x, h, kern.support), kern, dim)
+    np.testing.assert_allclose(out["rho"], naive.density(x, m, h, kernel), rtol=1e-12)
+    p, c = naive.eos(out["rho"], e, 5 / 3)
+    a0, de0 = naive.accelerations(x, v, m, h, out["rho"], p, c, kernel)
+    np.testing.assert_allclose(out["a_p"] + out["a_v"], a0, atol=1e-11 * np.abs(a0).max())
+    np.testing.assert_allclose(out["de_p"] + out["de_v"], de0, atol=1e-11 * np.abs(de0).max())

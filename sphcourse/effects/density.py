@@ -3,23 +3,89 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import pick, prange, serial_and_parallel
-from ..kernels import _dist2, _dshape, _ipow, _shape
+from .._jit import jit, pick, prange, serial_and_parallel
+from ..kernels import (CUBIC, QUINTIC, WENDLAND_C2, _dist2, _dshape, _ipow, _lane_sum, _pow_dim,
+                       _shape)
 from .base import Effect, Param
+
+
+#: particles per work item of the parallel pair loops (each item allocates its scratch once)
+CHUNK = 256
+
+
+@jit(inline="always")
+def _density_terms(K, d, nn, r2, hj, w, hi):
+    """w[k] <- m_j W_ij (without sigma) for kernel K, given r_ij^2, h_j and w[k] = m_j.
+
+    (For h_j = h_i, 2 / (h_i + h_j) is exactly 1 / h_i: one formula serves both.)
+    """
+    for k in range(nn):
+        inv_h = 2.0 / (hi + hj[k])                          # 1 / h_ij (Eqn. 7)
+        w[k] = w[k] * _pow_dim(inv_h, d) * _shape(K, d, np.sqrt(r2[k]) * inv_h)
+
+# one compiled function per kernel, shared by the serial and the parallel loop (compiling
+# the three inlined variants into every loop took several times as long)
+@jit
+def _density_terms_cubic(d, nn, r2, hj, w, hi):
+    _density_terms(CUBIC, d, nn, r2, hj, w, hi)
+
+
+@jit
+def _density_terms_wendland_c2(d, nn, r2, hj, w, hi):
+    _density_terms(WENDLAND_C2, d, nn, r2, hj, w, hi)
+
+
+@jit
+def _density_terms_quintic(d, nn, r2, hj, w, hi):
+    _density_terms(QUINTIC, d, nn, r2, hj, w, hi)
 
 
 def _density_sum(x, m, h, off, idx, kid, sigma, rho):
     n, d = x.shape
-    for i in prange(n):
-        hi = h[i]
-        inv_hi = 1.0 / hi
-        acc_rho = m[i] * _ipow(inv_hi, d) * _shape(kid, d, 0.0)
-        for k in range(off[i], off[i + 1]):
-            j = idx[k]
-            acc = _dist2(x, i, j)
-            inv_h = inv_hi if h[j] == hi else 2.0 / (hi + h[j])     # 1 / h_ij (Eqn. 7)
-            acc_rho += m[j] * _ipow(inv_h, d) * _shape(kid, d, np.sqrt(acc) * inv_h)
-        rho[i] = sigma * acc_rho
+    for ch in prange((n + CHUNK - 1) // CHUNK):
+        i0 = ch * CHUNK
+        i1 = min(n, i0 + CHUNK)
+        most = 1
+        for i in range(i0, i1):
+            most = max(most, off[i + 1] - off[i])
+        scratch = np.empty((3, most))
+        r2 = scratch[0]
+        hj = scratch[1]
+        w = scratch[2]
+        for i in range(i0, i1):
+            b0 = off[i]
+            nn = off[i + 1] - b0
+            hi = h[i]
+            inv_hi = 1.0 / hi
+            # gather: squared distances, h_j and m_j of the neighbours (scalar loads) ...
+            if d == 3:                      # the same sum as _dist2, with x_i in registers
+                xi0 = x[i, 0]
+                xi1 = x[i, 1]
+                xi2 = x[i, 2]
+                for k in range(nn):
+                    j = idx[b0 + k]
+                    e0 = xi0 - x[j, 0]
+                    e1 = xi1 - x[j, 1]
+                    e2 = xi2 - x[j, 2]
+                    r2[k] = e0 * e0 + e1 * e1 + e2 * e2
+                    hj[k] = h[j]
+                    w[k] = m[j]
+            else:
+                for k in range(nn):
+                    j = idx[b0 + k]
+                    r2[k] = _dist2(x, i, j)
+                    hj[k] = h[j]
+                    w[k] = m[j]
+            # ... then m_j W_ij over contiguous arrays: a vectorised loop, compiled once per
+            # kernel (a loop that could take any of the three shapes would not vectorise)
+            if kid == CUBIC:
+                _density_terms_cubic(d, nn, r2, hj, w, hi)
+            elif kid == WENDLAND_C2:
+                _density_terms_wendland_c2(d, nn, r2, hj, w, hi)
+            else:
+                _density_terms_quintic(d, nn, r2, hj, w, hi)
+            self_term = m[i] * _pow_dim(inv_hi, d) * _shape(kid, d, 0.0)
+            rho[i] = sigma * (self_term + _lane_sum(w, nn))
 
 
 _density_serial, _density_parallel = serial_and_parallel(_density_sum)

@@ -3,62 +3,149 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import pick, prange, serial_and_parallel
-from ..kernels import _dshape, _ipow
+from .._jit import jit, pick, prange, serial_and_parallel
+from ..kernels import CUBIC, QUINTIC, WENDLAND_C2, _dshape, _lane_dot, _lane_sum, _pow_dim
 from .base import Effect, Param
+
+
+#: particles per work item of the parallel pair loop (each item allocates its scratch once)
+CHUNK = 256
+
+
+@jit(inline="always")
+def _viscosity_terms(K, d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha, beta,
+                     eps2):
+    """For kernel K and the approaching pairs k < na: mj[k] <- g = m_j Pi_ij F_ij,
+    vdx[k] <- g v_ij.x_ij / 2 and mu[k] <- -phi_ij (0 outside the kernel support).
+
+    (For h_j = h_i, (h_i + h_j) / 2 is exactly h_i: one formula serves both.)
+    """
+    for k in range(na):
+        r = np.sqrt(r2[k])
+        hij = 0.5 * (hi + hj[k])                                    # Eqn. 7
+        inv_h = 1.0 / hij
+        phi = hij * vdx[k] / (r2[k] + eps2 * hij * hij)             # Eqn. 4, varphi = eps h_ij
+        cbar = 0.5 * (ci + cj[k])                                   # Eqn. 6
+        rhobar = 0.5 * (rhoi + rhoj[k])                             # Eqn. 5
+        Pi = (-alpha * cbar * phi + beta * phi * phi) / rhobar       # Eqn. 3
+        F = sigma * (_pow_dim(inv_h, d) * inv_h) * _dshape(K, d, r * inv_h) / r
+        g = mj[k] * Pi * F
+        mu[k] = -phi if F != 0.0 else 0.0            # F = 0: outside the support (a skin)
+        vdx[k] = 0.5 * g * vdx[k]
+        mj[k] = g
+
+
+# one compiled function per kernel, shared by the serial and the parallel loop (compiling
+# the three inlined variants into every loop took several times as long)
+@jit
+def _viscosity_terms_cubic(d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha, beta,
+                           eps2):
+    _viscosity_terms(CUBIC, d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha, beta,
+                     eps2)
+
+
+@jit
+def _viscosity_terms_wendland_c2(d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha,
+                                 beta, eps2):
+    _viscosity_terms(WENDLAND_C2, d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha,
+                     beta, eps2)
+
+
+@jit
+def _viscosity_terms_quintic(d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha,
+                             beta, eps2):
+    _viscosity_terms(QUINTIC, d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha,
+                     beta, eps2)
 
 
 def _monaghan(x, v, m, h, rho, c, off, idx, kid, sigma, alpha, beta, eps, dvdt, dedt, mu_max):
     n, d = x.shape
     eps2 = eps * eps
-    for i in prange(n):
-        hi = h[i]
-        inv_hi = 1.0 / hi
-        a0 = 0.0
-        a1 = 0.0
-        a2 = 0.0
-        de = 0.0
-        mu = 0.0
-        for k in range(off[i], off[i + 1]):
-            j = idx[k]
-            acc = 0.0
-            vdotx = 0.0
-            for cc in range(d):
-                dxc = x[i, cc] - x[j, cc]
-                acc += dxc * dxc
-                vdotx += (v[i, cc] - v[j, cc]) * dxc
-            if vdotx >= 0.0 or acc == 0.0:        # Eqn. 3: only approaching pairs
-                continue
-            r = np.sqrt(acc)
-            if h[j] == hi:                                  # Eqn. 7, h_ij and its inverse
-                hij = hi
-                inv_h = inv_hi
+    for ch in prange((n + CHUNK - 1) // CHUNK):
+        i0 = ch * CHUNK
+        i1 = min(n, i0 + CHUNK)
+        most = 1
+        for i in range(i0, i1):
+            most = max(most, off[i + 1] - off[i])
+        scratch = np.empty((10, most))
+        dx = scratch[0:3]               # x_i - x_j
+        r2 = scratch[3]
+        vdx = scratch[4]                # v_ij . x_ij, then the heating terms
+        hj = scratch[5]
+        mj = scratch[6]                 # m_j, then g = m_j Pi_ij F_ij
+        cj = scratch[7]
+        rhoj = scratch[8]
+        mu = scratch[9]                 # -phi_ij of the pairs that count, else 0
+        for i in range(i0, i1):
+            b0 = off[i]
+            hi = h[i]
+            ci = c[i]
+            rhoi = rho[i]
+            # gather the approaching pairs (Eqn. 3: Pi_ij = 0 for the others) into contiguous
+            # arrays; each is written, and kept by advancing na, without a branch
+            na = 0
+            if d == 3:                      # the same sums as below, with i's data in registers
+                xi0 = x[i, 0]
+                xi1 = x[i, 1]
+                xi2 = x[i, 2]
+                vi0 = v[i, 0]
+                vi1 = v[i, 1]
+                vi2 = v[i, 2]
+                dx0 = dx[0]
+                dx1 = dx[1]
+                dx2 = dx[2]
+                for k in range(b0, off[i + 1]):
+                    j = idx[k]
+                    e0 = xi0 - x[j, 0]
+                    e1 = xi1 - x[j, 1]
+                    e2 = xi2 - x[j, 2]
+                    acc = e0 * e0 + e1 * e1 + e2 * e2
+                    vdotx = (vi0 - v[j, 0]) * e0 + (vi1 - v[j, 1]) * e1 + (vi2 - v[j, 2]) * e2
+                    dx0[na] = e0
+                    dx1[na] = e1
+                    dx2[na] = e2
+                    r2[na] = acc
+                    vdx[na] = vdotx
+                    hj[na] = h[j]
+                    mj[na] = m[j]
+                    cj[na] = c[j]
+                    rhoj[na] = rho[j]
+                    na += (vdotx < 0.0) & (acc != 0.0)
             else:
-                hij = 0.5 * (hi + h[j])
-                inv_h = 1.0 / hij
-            phi = hij * vdotx / (acc + eps2 * hij * hij)    # Eqn. 4, varphi = eps * h_ij
-            cbar = 0.5 * (c[i] + c[j])                      # Eqn. 6
-            rhobar = 0.5 * (rho[i] + rho[j])                # Eqn. 5
-            Pi = (-alpha * cbar * phi + beta * phi * phi) / rhobar   # Eqn. 3
-            F = sigma * _ipow(inv_h, d + 1) * _dshape(kid, d, r * inv_h) / r
-            if F == 0.0:              # outside the kernel support (lists may hold a skin)
-                continue
-            g = m[j] * Pi * F
-            a0 -= g * (x[i, 0] - x[j, 0])
-            if d > 1:
-                a1 -= g * (x[i, 1] - x[j, 1])
-            if d > 2:
-                a2 -= g * (x[i, 2] - x[j, 2])
-            de += 0.5 * g * vdotx
-            if -phi > mu:
-                mu = -phi
-        dvdt[i, 0] += a0
-        if d > 1:
-            dvdt[i, 1] += a1
-        if d > 2:
-            dvdt[i, 2] += a2
-        dedt[i] += de
-        mu_max[i] = mu
+                for k in range(b0, off[i + 1]):
+                    j = idx[k]
+                    acc = 0.0
+                    vdotx = 0.0
+                    for cc in range(d):
+                        e = x[i, cc] - x[j, cc]
+                        dx[cc, na] = e
+                        acc += e * e
+                        vdotx += (v[i, cc] - v[j, cc]) * e
+                    r2[na] = acc
+                    vdx[na] = vdotx
+                    hj[na] = h[j]
+                    mj[na] = m[j]
+                    cj[na] = c[j]
+                    rhoj[na] = rho[j]
+                    na += (vdotx < 0.0) & (acc != 0.0)
+            # ... then the pair terms over contiguous arrays: a vectorised loop, compiled once
+            # per kernel (a loop that could take any of the three shapes would not vectorise)
+            if kid == CUBIC:
+                _viscosity_terms_cubic(d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma,
+                                       alpha, beta, eps2)
+            elif kid == WENDLAND_C2:
+                _viscosity_terms_wendland_c2(d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi,
+                                             sigma, alpha, beta, eps2)
+            else:
+                _viscosity_terms_quintic(d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma,
+                                         alpha, beta, eps2)
+            for cc in range(d):
+                dvdt[i, cc] -= _lane_dot(mj, dx[cc], na)
+            dedt[i] += _lane_sum(vdx, na)
+            top = 0.0
+            for k in range(na):
+                top = max(top, mu[k])
+            mu_max[i] = top
 
 
 _monaghan_serial, _monaghan_parallel = serial_and_parallel(_monaghan)
