@@ -5,7 +5,8 @@ Commands
 list
     Print every built-in scene with a one-line description.
 run SCENE [--set name=value ...] --output DIR [--overwrite] [--snapshot-every K] [--progress]
-    Run a scene; write DIR/final.npz, DIR/summary.json and DIR/profiles.png (3-D:
+    Run a scene; write DIR/final.npz, DIR/summary.json, DIR/history.csv (energies,
+    momentum and angular momentum at every step) and DIR/profiles.png (3-D:
     also DIR/PlanetNNNN.dat). With --snapshot-every K a checkpoint of the whole state
     is written every K steps to DIR/checkpoints/; a run that goes unstable writes
     its last good state to DIR/last_good.npz and the cause to DIR/unstable.json.
@@ -78,8 +79,24 @@ def _jsonable(obj):
     return obj
 
 
+def _write_history(path, history):
+    """The conserved quantities against time, one row per step, as CSV (SI units)."""
+    import numpy as np
+
+    cols = [("t", history["t"])]
+    cols += [(k, history[k]) for k in ("E_kinetic", "E_internal", "E_potential", "E_total", "mass")]
+    p = np.asarray(history["momentum"])
+    cols += [(f"p_{'xyz'[c]}", p[:, c]) for c in range(p.shape[1])]
+    L = np.asarray(history["angular_momentum"])
+    names = ("L_z",) if L.shape[1] == 1 else ("L_x", "L_y", "L_z")[:L.shape[1]]
+    cols += [(n, L[:, c]) for c, n in enumerate(names)]
+    data = np.column_stack([c for _, c in cols])
+    np.savetxt(path, data, delimiter=",", header=",".join(n for n, _ in cols), comments="",
+               fmt="%.17g")
+
+
 def _write_results(out, scene, result, summary, tmp_parent):
-    """Write final.npz, summary.json, the profile plot (and a Planet file in 3-D) into ``out``.
+    """Write final.npz, summary.json, history.csv, the profile plot (and a Planet file in 3-D) into ``out``.
 
     Everything is written into a temporary folder first; then either that folder
     becomes ``out`` (a fresh output) or each file is moved into ``out`` (a run with
@@ -95,6 +112,7 @@ def _write_results(out, scene, result, summary, tmp_parent):
         np.savez(tmp / "final.npz", t=result.t, **{k: st[k] for k in ("x", "v", "m", "rho", "p", "e", "h")
                                                    if k in st})
         (tmp / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
+        _write_history(tmp / "history.csv", result.history)
         if scene.particles.dim == 3 and "p" in st:     # the settled body, as a Planet file
             from .planets import Planet, write_planet
 

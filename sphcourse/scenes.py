@@ -285,21 +285,33 @@ def planet_scene(planet, name, description, relax=False, gamma=2.0, eta=1.2, tau
 
 def planet_relax(file="Planet1035.dat", gamma=2.0, eta=1.2, tau=0.5, t_end=30.0, cfl=0.3,
                  stop_fraction=1e-4, stop_after=3.0, gravity="brute", theta=0.5,
-                 energy_form="asymmetric"):
+                 energy_form="asymmetric", n=0):
     """Relax a Planet file with damping until E_kin < stop_fraction |E_pot|.
 
     ``file`` is a path, or the name of a planet shipped with the course
-    (Planet1035.dat, Planet5923.dat).
+    (``Planet1035.dat``, ``Planet5923.dat``). With ``n > 0`` a Jupiter-like
+    polytrope of about ``n`` particles is generated instead
+    (:func:`sphcourse.planets.make_planet`, SEA placement) and ``file`` is ignored.
     """
     from pathlib import Path
 
-    from .planets import read_planet
+    from .planets import make_planet, read_planet
 
-    path = file if Path(file).exists() else _data_file(file)
-    if not Path(path).exists():
-        raise SceneError(f"no planet file {file!r} (shipped: {', '.join(shipped_planets())})")
-    return planet_scene(read_planet(path), "planet-relax",
-                        f"relax {Path(path).name} with damping (tau = {tau} t_dyn)", relax=True,
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+        raise SceneError(f"n must be a non-negative integer (0: use the file), got {n!r}")
+    if n > 0:
+        if n < 50:
+            raise SceneError(f"n = {n} is too few particles for a planet (at least 50)")
+        planet = make_planet(int(n))
+        label = f"a generated {planet.n}-particle polytrope"
+    else:
+        path = file if Path(file).exists() else _data_file(file)
+        if not Path(path).exists():
+            raise SceneError(f"no planet file {file!r} (shipped: {', '.join(shipped_planets())})")
+        planet = read_planet(path)
+        label = Path(path).name
+    return planet_scene(planet, "planet-relax",
+                        f"relax {label} with damping (tau = {tau} t_dyn)", relax=True,
                         gamma=gamma, eta=eta, tau=tau, t_end=t_end, cfl=cfl,
                         stop_fraction=stop_fraction, stop_after=stop_after, gravity=gravity, theta=theta,
                         energy_form=energy_form)

@@ -26,7 +26,11 @@ def test_run_sod_lab_writes_results(tmp_path):
     out = tmp_path / "out"
     res = cli("run", "sod-lab", "--output", str(out))
     assert res.returncode == 0, res.stderr
-    assert sorted(p.name for p in out.iterdir()) == ["final.npz", "profiles.png", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["final.npz", "history.csv", "profiles.png", "summary.json"]
+    hist = np.genfromtxt(out / "history.csv", delimiter=",", names=True)
+    assert len(hist) == 41 and hist["t"][-1] == pytest.approx(0.2)
+    assert set(hist.dtype.names) == {"t", "E_kinetic", "E_internal", "E_potential", "E_total", "mass", "p_x"}
+    assert abs(hist["E_total"][-1] / hist["E_total"][0] - 1) < 1e-3
     data = np.load(out / "final.npz")
     for key in ("x", "v", "m", "rho", "p", "e", "h", "t"):
         assert key in data
@@ -86,7 +90,7 @@ def test_run_planet_relax_writes_the_settled_planet(tmp_path):
     out = tmp_path / "relax"
     res = cli("run", "planet-relax", "--set", "stop_after=0.5", "--output", str(out))
     assert res.returncode == 0, res.stderr
-    assert sorted(p.name for p in out.iterdir()) == ["Planet1035.dat", "final.npz", "profiles.png",
+    assert sorted(p.name for p in out.iterdir()) == ["Planet1035.dat", "final.npz", "history.csv", "profiles.png",
                                                     "summary.json"]
     s = json.loads((out / "summary.json").read_text())
     assert s["stopped_by"].startswith("E_kin / |E_pot|")
@@ -164,3 +168,16 @@ def test_progress_bar_shows_an_eta(tmp_path):
               "--output", str(tmp_path / "p"), "--progress")
     assert res.returncode == 0, res.stderr
     assert "t = 0.05/0.05 s" in res.stderr
+
+
+def test_planet_relax_with_n_generates_the_planet(tmp_path):
+    """--set n=300 relaxes a freshly generated polytrope (SEA rounds to whole shells)."""
+    out = tmp_path / "r"
+    res = cli("run", "planet-relax", "--set", "n=300", "--set", "stop_after=0.2", "--output", str(out))
+    assert res.returncode == 0, res.stderr
+    planets = sorted(p.name for p in out.glob("Planet*.dat"))
+    assert len(planets) == 1 and 250 <= int(planets[0][6:-4]) <= 450     # measured: 418
+    s = json.loads((out / "summary.json").read_text())
+    assert "generated" in s["scene"]["description"]
+    res = cli("run", "planet-relax", "--set", "n=-5", "--output", str(tmp_path / "bad"))
+    assert res.returncode == 2 and "n must be a non-negative integer" in res.stderr
