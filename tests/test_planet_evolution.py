@@ -38,7 +38,7 @@ def test_relaxed_planet_is_stable_for_10_dynamical_times():
     """The shipped relaxed planet, left alone (no damping) for 10 t_dyn, stays bound and put.
 
     Bounds: 90 % radius and core density drift < 5 %, energy drift < 1e-3, momentum to
-    round-off. Measured: see the chapter 'Building a planet' and the note in the issue.
+    round-off. Measured: r90 -2.5 %, core density +0.62 %, energy -1.1e-5 (436 steps).
     """
     from sphcourse.analysis import body_measures
     from sphcourse.scenes import make_scene

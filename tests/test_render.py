@@ -50,7 +50,7 @@ def test_column_density_of_a_planet_holds_its_mass():
     """The manual's Figure 8 picture: the image integrates to the total mass within 1 %.
 
     Sampled at pixel centres (exact_mass=False) the 1035-particle planet at 200 x 200
-    pixels gives the mass to better than 1e-3 (measured 1.4e-5); with the default
+    pixels gives the mass to 2.4e-7 (measured; bound 1e-2); with the default
     per-particle normalisation to round-off.
     """
     p = read_planet(_data_file("Planet1035.dat"))
