@@ -70,13 +70,9 @@ def _parse_settings(items):
 
 
 def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
-        return obj.item()
-    return obj
+    from .study import _jsonable as jsonable   # numpy scalars and arrays to JSON types
+
+    return jsonable(obj)
 
 
 def _write_history(path, history):

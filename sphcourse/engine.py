@@ -22,6 +22,7 @@ from .effects.base import EVOLVED
 from .integrators import get_integrator
 from .kernels import get_kernel
 from .neighbours import SEARCHES, as_positions, neighbour_lists
+from ._jit import jit
 
 __all__ = ["Particles", "TimeControl", "Snapshots", "Scene", "SceneError", "SimulationUnstable",
            "RunResult", "run", "Checkpoints", "save_checkpoint", "load_checkpoint", "latest_checkpoint"]
@@ -422,20 +423,52 @@ class RunResult:
         }
 
 
+@jit
+def _conserved_sums(m, x, v, e, phi, use_e, use_phi):
+    """One pass over the particles: mass, momentum, kinetic, internal and potential energy
+    and angular momentum, each summed with Neumaier's compensation (more accurate than
+    numpy's pairwise sums, and serial, so independent of the thread count)."""
+    n, d = x.shape
+    na = 3 if d == 3 else (1 if d == 2 else 0)
+    nq = 4 + d + na                      # mass, ek, ei, ep, momentum[d], angular momentum
+    s = np.zeros(nq)
+    c = np.zeros(nq)
+    term = np.zeros(nq)
+    for i in range(n):
+        mi = m[i]
+        term[0] = mi
+        v2 = 0.0
+        for k in range(d):
+            v2 += v[i, k] * v[i, k]
+            term[4 + k] = mi * v[i, k]
+        term[1] = 0.5 * mi * v2
+        term[2] = mi * e[i] if use_e else 0.0
+        term[3] = 0.5 * mi * phi[i] if use_phi else 0.0
+        if d == 3:
+            term[7] = mi * (x[i, 1] * v[i, 2] - x[i, 2] * v[i, 1])
+            term[8] = mi * (x[i, 2] * v[i, 0] - x[i, 0] * v[i, 2])
+            term[9] = mi * (x[i, 0] * v[i, 1] - x[i, 1] * v[i, 0])
+        elif d == 2:
+            term[6] = mi * (x[i, 0] * v[i, 1] - x[i, 1] * v[i, 0])
+        for q in range(nq):
+            t = s[q] + term[q]
+            if abs(s[q]) >= abs(term[q]):
+                c[q] += (s[q] - t) + term[q]
+            else:
+                c[q] += (term[q] - t) + s[q]
+            s[q] = t
+    return s + c
+
+
 def _conserved(state, evolve_e):
-    m = state["m"]
-    v = state["v"]
-    ek = 0.5 * float(np.sum(m * np.sum(v * v, axis=1)))
-    ei = float(np.sum(m * state["e"])) if evolve_e else 0.0
-    ep = 0.5 * float(np.sum(m * state["phi"])) if "phi" in state else 0.0
-    x = state["x"]
-    if x.shape[1] == 3:
-        ang = np.cross(x, m[:, None] * v).sum(axis=0)
-    elif x.shape[1] == 2:
-        ang = np.array([float(np.sum(m * (x[:, 0] * v[:, 1] - x[:, 1] * v[:, 0])))])
-    else:
-        ang = np.zeros(0)
-    return float(np.sum(m)), (m[:, None] * v).sum(axis=0), ek, ei, ep, ang
+    """Total mass, momentum, kinetic, internal and potential energy, angular momentum."""
+    m, x, v = state["m"], state["x"], state["v"]
+    d = x.shape[1]
+    e = state["e"] if evolve_e else m
+    phi = state.get("phi", m)
+    tot = _conserved_sums(m, x, v, e, phi, bool(evolve_e), "phi" in state)
+    ang = tot[4 + d:].copy()
+    return float(tot[0]), tot[4:4 + d].copy(), float(tot[1]), float(tot[2]), float(tot[3]), ang
 
 
 def _dt_limits(state, scene, cfl):
@@ -511,9 +544,21 @@ def _cfl_dt(state, scene, cfl):
     return min(_dt_limits(state, scene, cfl))
 
 
+@jit
+def _all_good(a, floor):
+    """True if every value of ``a`` is finite and (floor 1: > 0; floor 2: >= 0; 0: any)."""
+    for k in range(a.size):
+        val = a[k]
+        if not np.isfinite(val) or (floor == 1 and val <= 0.0) or (floor == 2 and val < 0.0):
+            return False
+    return True
+
+
 def _check_state(state, plan, step, t, last_good, scene, dt):
     for name in plan.fields + plan.derivative_fields:
         arr = state[name]
+        if _all_good(arr.reshape(-1), 1 if name == "rho" else (2 if name == "e" else 0)):
+            continue                     # the fast path: one pass, no temporaries
         bad = ~np.isfinite(arr)
         if bad.ndim > 1:
             bad = bad.any(axis=1)
@@ -759,6 +804,7 @@ def run(scene, check=True, progress=None, checkpoints=None, resume=None):
         save_checkpoint(checkpoints.path(step), scene, step=step, t=t, state=state, history=hist,
                         dts=dts, limiter=limiter, snapshots=snaps,
                         lists=(lists["x"], lists["h"]) if skin > 0 and lists["x"] is not None else None)
+    good = {}
     while True:
         if tc.n_steps is not None:
             if step >= tc.n_steps:
@@ -783,7 +829,12 @@ def run(scene, check=True, progress=None, checkpoints=None, resume=None):
                 dt = remaining
             if not (dt > 0 and math.isfinite(dt)) or (tc.adaptive and dt < DT_COLLAPSE * tc.t_end):
                 raise _collapsed(state, scene, step + 1, t, dt)
-        last_good = {k: v.copy() for k, v in state.items()} if check else None
+        if check:        # the state before the step, in buffers reused from step to step
+            for k, val in state.items():
+                if k not in good or good[k].shape != val.shape:
+                    good[k] = np.empty_like(val)
+                np.copyto(good[k], val)
+        last_good = good if check else None
         t0 = time.perf_counter()
         step_fn(state, dt, evaluate, plan.evolve_e)
         timings["integrator"] += time.perf_counter() - t0

@@ -606,6 +606,19 @@ def _pairs_to_lists(n, pi, pj, x, h, support, gather):
     return offsets, idx
 
 
+@jit(inline="always")
+def chunk_rows(off, ch, chunk):
+    """Work item ``ch`` of a parallel loop over CSR lists: particles [i0, i1) and the
+    longest of their lists (at least 1), to size the item's scratch arrays once."""
+    n = off.size - 1
+    i0 = ch * chunk
+    i1 = min(n, i0 + chunk)
+    most = 1
+    for i in range(i0, i1):
+        most = max(most, off[i + 1] - off[i])
+    return i0, i1, most
+
+
 def neighbour_lists(x, h, support=2.0, method="cell", gather=False):
     """Full neighbour lists for the solver: all j != i with r_ij <= support * (h_i + h_j) / 2.
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import jit, pick, prange, serial_and_parallel
+from ..neighbours import chunk_rows
 from ..kernels import (CUBIC, QUINTIC, WENDLAND_C2, _dist2, _dshape, _ipow, _lane_sum, _pow_dim,
                        _shape)
 from .base import Effect, Param
@@ -43,11 +44,7 @@ def _density_terms_quintic(d, nn, r2, hj, w, hi):
 def _density_sum(x, m, h, off, idx, kid, sigma, rho):
     n, d = x.shape
     for ch in prange((n + CHUNK - 1) // CHUNK):
-        i0 = ch * CHUNK
-        i1 = min(n, i0 + CHUNK)
-        most = 1
-        for i in range(i0, i1):
-            most = max(most, off[i + 1] - off[i])
+        i0, i1, most = chunk_rows(off, ch, CHUNK)
         scratch = np.empty((3, most))
         r2 = scratch[0]
         hj = scratch[1]

@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import jit, pick, prange, serial_and_parallel
+from ..neighbours import chunk_rows
 from ..kernels import CUBIC, QUINTIC, WENDLAND_C2, _dshape, _lane_dot, _lane_sum, _pow_dim
 from .base import Effect, Param
 
@@ -53,11 +54,7 @@ def _pressure(x, v, m, h, rho, p, off, idx, kid, sigma, dvdt, dedt, own):
     for i in range(n):                  # (a vectorised loop: not worth a parallel region)
         prho2[i] = p[i] / (rho[i] * rho[i])
     for ch in prange((n + CHUNK - 1) // CHUNK):
-        i0 = ch * CHUNK
-        i1 = min(n, i0 + CHUNK)
-        most = 1
-        for i in range(i0, i1):
-            most = max(most, off[i + 1] - off[i])
+        i0, i1, most = chunk_rows(off, ch, CHUNK)
         scratch = np.empty((7, most))
         dx = scratch[0:3]               # x_i - x_j
         r2 = scratch[3]
