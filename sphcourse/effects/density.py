@@ -137,47 +137,54 @@ def _h_newton(x, m, h, off, idx, kid, sigma, eta, tol, max_iter, h_limit, rho, i
     need a larger list (the caller then rebuilds the lists and calls again).
     """
     n, d = x.shape
-    for i in prange(n):
-        hi = h[i]
-        converged = False
-        it = 0
-        while it < max_iter:
-            it += 1
-            s = m[i] * sigma / _ipow(hi, d) * _shape(kid, d, 0.0)
-            ds = -d * s / hi                                  # d/dh of the self term
-            for k in range(off[i], off[i + 1]):
-                j = idx[k]
-                acc = _dist2(x, i, j)
-                q = np.sqrt(acc) / hi
+    for ch in prange((n + CHUNK - 1) // CHUNK):
+        i0, i1, most = chunk_rows(off, ch, CHUNK)
+        scratch = np.empty((2, most))
+        rr = scratch[0]                 # r_ij of i's list, computed once for all iterations
+        mj = scratch[1]
+        for i in range(i0, i1):
+            b0 = off[i]
+            nn = off[i + 1] - b0
+            for k in range(nn):
+                j = idx[b0 + k]
+                rr[k] = np.sqrt(_dist2(x, i, j))
+                mj[k] = m[j]
+            hi = h[i]
+            converged = False
+            it = 0
+            while it < max_iter:
+                it += 1
+                s = m[i] * sigma / _ipow(hi, d) * _shape(kid, d, 0.0)
+                ds = -d * s / hi                                  # d/dh of the self term
                 w = sigma / _ipow(hi, d)
-                s += m[j] * w * _shape(kid, d, q)
-                ds -= m[j] * w / hi * (d * _shape(kid, d, q) + q * _dshape(kid, d, q))
-            target = m[i] * _ipow(eta / hi, d)
-            f = s - target
-            fp = ds + d * target / hi
-            step = f / fp if fp != 0.0 else 0.0
-            hn = hi - step
-            if hn < 0.7 * hi:                     # damped: at most 30 % per iteration
-                hn = 0.7 * hi
-            elif hn > 1.3 * hi:
-                hn = 1.3 * hi
-            done = abs(hn - hi) <= tol * hi
-            hi = hn
-            if hi > h_limit[i]:
-                break
-            if done:
-                converged = True
-                break
-        iters[i] = it
-        ok[i] = converged and hi <= h_limit[i]
-        h[i] = min(hi, h_limit[i])
-        # density at the final h
-        s = m[i] * sigma / _ipow(h[i], d) * _shape(kid, d, 0.0)
-        for k in range(off[i], off[i + 1]):
-            j = idx[k]
-            acc = _dist2(x, i, j)
-            s += m[j] * sigma / _ipow(h[i], d) * _shape(kid, d, np.sqrt(acc) / h[i])
-        rho[i] = s
+                for k in range(nn):
+                    q = rr[k] / hi
+                    s += mj[k] * w * _shape(kid, d, q)
+                    ds -= mj[k] * w / hi * (d * _shape(kid, d, q) + q * _dshape(kid, d, q))
+                target = m[i] * _ipow(eta / hi, d)
+                f = s - target
+                fp = ds + d * target / hi
+                step = f / fp if fp != 0.0 else 0.0
+                hn = hi - step
+                if hn < 0.7 * hi:                     # damped: at most 30 % per iteration
+                    hn = 0.7 * hi
+                elif hn > 1.3 * hi:
+                    hn = 1.3 * hi
+                done = abs(hn - hi) <= tol * hi
+                hi = hn
+                if hi > h_limit[i]:
+                    break
+                if done:
+                    converged = True
+                    break
+            iters[i] = it
+            ok[i] = converged and hi <= h_limit[i]
+            h[i] = min(hi, h_limit[i])
+            # density at the final h
+            s = m[i] * sigma / _ipow(h[i], d) * _shape(kid, d, 0.0)
+            for k in range(nn):
+                s += mj[k] * sigma / _ipow(h[i], d) * _shape(kid, d, rr[k] / h[i])
+            rho[i] = s
 
 
 _h_newton_serial, _h_newton_parallel = serial_and_parallel(_h_newton)
