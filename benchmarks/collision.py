@@ -82,6 +82,9 @@ def replay_last(coll, work, out):
     tc = coll.time
     scene = Scene("collision-end", parts, coll.effects, TimeControl(t_end=tc.t_end - saved["t"], cfl=tc.cfl),
                   integrator=coll.integrator, kernel=coll.kernel.name, neighbours=coll.neighbours)
+    # compile everything first (numba's cache may be cold), then time the replay
+    run(Scene("warm-up", parts, coll.effects, TimeControl(dt=1e-3, n_steps=1), integrator=coll.integrator,
+              kernel=coll.kernel.name, neighbours=coll.neighbours), check=False)
     res = run(scene)
     info = {"date": datetime.now(timezone.utc).isoformat(timespec="seconds"), "sphcourse": __version__,
             "checkpoint": ck.name, "from_step": saved["step"], "t_start": saved["t"], "steps": res.steps,
