@@ -4,6 +4,7 @@ parts:
   - caption: Getting started
     chapters:
       - file: book/how_to_use
+      - file: book/instructor
   - caption: Project 1 — the Sod shock tube
     chapters:
       - file: book/project1
@@ -25,4 +26,5 @@ parts:
       - file: notebooks/03_choosing_a_kernel
       - file: notebooks/12_hard_cases
       - file: book/performance
+      - file: book/beyond_laptop
       - file: book/references

@@ -17,6 +17,15 @@ student-notebooks OUTDIR [--source DIR]
     Write student versions of the notebooks (solutions removed, outputs cleared).
 make-planet N OUTDIR [--method sea|lattice] [--overwrite]
     Write a Jupiter-like n = 1 polytrope of about N particles as OUTDIR/PlanetNNNN.dat.
+figures project1|project2 OUTDIR [--no-stamp] [--overwrite] [--quick]
+    Write a project's report figures (PDF + 300 dpi PNG, provenance in their metadata
+    and stamped under each), its movies (mp4 + GIF), results.md and manifest.json.
+swift-export SCENE OUTDIR [--set name=value ...] [--threads N] [--overwrite]
+    Write a 3-D scene as SWIFT initial conditions (OUTDIR/SCENE.hdf5) and its SWIFT
+    parameter file (OUTDIR/SCENE.yml); print the configure and run command lines.
+swift-check FILE [--params PARAMS.yml]
+    Check a SWIFT initial-conditions file (and, given the parameter file, that it enables
+    every material in the file); exit 0 if SWIFT can read it, 1 with a list of problems.
 
 Errors in the command (unknown scene or parameter, malformed value, an output
 folder that already holds files) exit with code 2 and write nothing.
@@ -254,6 +263,71 @@ def _cmd_planet(args):
     return 0
 
 
+def _cmd_figures(args):
+    import matplotlib
+
+    matplotlib.use("Agg")
+
+    from .figures import timed
+
+    files, seconds = timed(args.project, args.outdir, stamp=args.stamp, overwrite=args.overwrite,
+                           quick=args.quick, progress=sys.stderr.isatty())
+    for f in files:
+        print(f)
+    print(f"{args.project}: {len(files)} files in {seconds:.1f} s", file=sys.stderr)
+    return 0
+
+
+def _cmd_swift_check(args):
+    from .io.swift import check_swift_file
+
+    problems = check_swift_file(args.file, params=args.params)
+    against = f" (with {args.params})" if args.params else ""
+    if not problems:
+        print(f"{args.file}: OK{against}: SWIFT's planetary reader finds everything it needs")
+        return 0
+    print(f"{args.file}: {len(problems)} problem(s){against}")
+    for p in problems:
+        print(f"  {p}")
+    return 1
+
+
+def _cmd_swift_export(args):
+    import warnings
+
+    from .io.swift import (SwiftExportWarning, check_swift_file, swift_commands, swift_parameter_file,
+                           write_swift_ics)
+    from .scenes import make_scene
+
+    out = Path(args.outdir)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())) and not args.overwrite:
+        raise ValueError(f"output folder {out} already holds files; choose another or pass --overwrite")
+    if args.threads < 1:
+        raise ValueError(f"--threads must be a positive integer, got {args.threads}")
+    scene = make_scene(args.scene, _parse_settings(args.set))
+    if scene.particles.dim != 3:
+        raise ValueError(f"SWIFT export needs a 3-D scene; {args.scene!r} is {scene.particles.dim}-D")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", SwiftExportWarning)
+        ics = write_swift_ics(scene, out / f"{args.scene}.hdf5", overwrite=args.overwrite)
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
+    params = out / f"{args.scene}.yml"
+    swift_parameter_file(ics, params, scene=scene, threads=args.threads, overwrite=args.overwrite)
+    problems = check_swift_file(ics.path, params=params)
+    if problems:                     # the writer's own output: a bug, not the user's
+        print(f"error: {ics.path} fails its own check:", file=sys.stderr)
+        for p in problems:
+            print(f"  {p}", file=sys.stderr)
+        return 1
+    cmds = swift_commands(ics, params.name, threads=args.threads)
+    print(f"wrote {ics.path} ({ics.n} particles, box {ics.box_size:.4g} m) and {params}")
+    print(f"build SWIFT:  {cmds['configure']} && make -j")
+    print(f"run (1 node): cd {out} && {cmds['run']}")
+    print(f"run (MPI):    cd {out} && {cmds['run_mpi']}")
+    return 0
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="python -m sphcourse",
                                      description="sphcourse: the SPH lab course's tools.")
@@ -288,6 +362,31 @@ def build_parser():
     p.add_argument("--seed", type=int, default=0, help="random seed of the placement")
     p.add_argument("--overwrite", action="store_true", help="replace an existing file")
     p.set_defaults(func=_cmd_planet)
+    p = sub.add_parser("figures", help="write a project's report figures (PDF + PNG) and movies")
+    p.add_argument("project", choices=["project1", "project2"], help="which project's figures")
+    p.add_argument("outdir", type=Path, help="folder for the figures, movies and manifest.json")
+    p.add_argument("--no-stamp", dest="stamp", action="store_false",
+                   help="do not draw the provenance line under each figure (it stays in the metadata)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace this set's files in a folder that already holds files")
+    p.add_argument("--quick", action="store_true",
+                   help="project2: shortened runs, a preview of the layout (not for a report)")
+    p.set_defaults(func=_cmd_figures)
+    p = sub.add_parser("swift-export",
+                       help="write a 3-D scene as SWIFT initial conditions and a SWIFT parameter file")
+    p.add_argument("scene", help="scene name (see: python -m sphcourse list)")
+    p.add_argument("outdir", type=Path, help="folder for SCENE.hdf5 and SCENE.yml")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="override a scene parameter (repeatable)")
+    p.add_argument("--threads", type=int, default=16,
+                   help="threads per node in the printed run commands (default 16)")
+    p.add_argument("--overwrite", action="store_true", help="replace files in a folder that holds files")
+    p.set_defaults(func=_cmd_swift_export)
+    p = sub.add_parser("swift-check", help="check a SWIFT initial-conditions file (exit 1 on problems)")
+    p.add_argument("file", type=Path, help="the HDF5 initial-conditions file")
+    p.add_argument("--params", type=Path, default=None, metavar="PARAMS.yml",
+                   help="the SWIFT parameter file of the run: also check the materials it enables")
+    p.set_defaults(func=_cmd_swift_check)
     return parser
 
 
