@@ -50,7 +50,7 @@ def test_inviscid_run_oscillates_more(lab_runs):
     om_v = oscillation_measure(lab_runs["viscous"])
     om_i = oscillation_measure(lab_runs["inviscid"])
     assert om_v < 0.5              # measured 0.20
-    assert om_i > 10 * om_v        # measured 23x the viscous one
+    assert om_i > 10 * om_v        # the inviscid run oscillates many times more than the viscous one
     assert l1_errors(lab_runs["inviscid"])["v"] > 2 * l1_errors(lab_runs["viscous"])["v"]
 
 
