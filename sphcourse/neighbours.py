@@ -12,7 +12,10 @@ the list of pairs :math:`(i, j)` with :math:`|\mathbf{x}_i - \mathbf{x}_j|
     a compiled cell list (linked-cell method): particles are binned into
     cubes of side :math:`\ge R/2`, and only the :math:`5^d` surrounding cells
     are searched, in one parallel pass. :math:`O(N + \text{pairs})` memory and
-    time. The default.
+    time. The default. For :func:`neighbour_lists` with a few much larger smoothing
+    lengths (ejecta in near-vacuum) it searches on two levels: the cell list among the
+    particles with h below a cut, and a search around each of the others in a grid sized
+    by the cut (see :func:`neighbour_lists`).
 ``"kdtree"``
     :class:`scipy.spatial.cKDTree` ``query_pairs``.
 
@@ -276,8 +279,10 @@ class Neighbours(NamedTuple):
     with ``r_ij <= support * (h_i + h_j) / 2``.
 
     The order within a list is deterministic (ascending for the "brute" and "kdtree"
-    methods, the cell-list's visiting order for "cell"), so a run is bit-for-bit
-    reproducible; different methods give the same sets, and sums that agree to round-off.
+    methods, the cell-list's visiting order for "cell" — on two levels, the visiting order
+    among the normal particles followed by the big partners in ascending index), so a run
+    is bit-for-bit reproducible, whatever the number of threads; different methods give
+    the same sets, and sums that agree to round-off.
 
     Each pair appears twice (in the lists of i and of j), so a loop over particles can
     gather its sums without writing to other particles' slots — which is what lets the
@@ -562,6 +567,241 @@ def _cell_lists(x, h, support, max_cells, gather):
     return offsets, idx
 
 
+# --- two levels: a cell list for the bulk, a second search for the few with large h ----------
+#
+# The cell side follows the largest h, so a handful of particles with a much larger h (ejecta
+# in near-vacuum after a planetary collision: h_max / h_median ~ 20) make every cell ~20 times
+# too wide and every particle scan ~20^d times too many candidates (measured: 5.6 s per step
+# instead of ~0.1 s). So when h_max > _H_SPREAD * (98th percentile of h), the particles are
+# split at a cut h_cut (chosen by :func:`_h_cut`):
+#
+# * the "normal" ones (h <= h_cut) get their lists among themselves from the cell list
+#   above, run on that subset: cells sized by h_cut, not h_max;
+# * every pair with a "big" particle (h > h_cut) is found by searching around each big J,
+#   in a second grid of all particles (cells of side >= support * h_cut), the cells within
+#   support * h_J of it. That holds every partner of J in both modes: symmetric,
+#   r <= support (h_i + h_J) / 2 <= support max(h_i, h_J), a big-big pair being taken by
+#   the one of larger h; gather, a normal i sees J only if r <= support h_i <= support h_cut
+#   < support h_J, and a big i sees J from its own search. The candidates are tested with
+#   the same squared distance (summed over the axes in order) and the same radii as in every
+#   other search, so borderline pairs are decided alike.
+#
+# A list is then the particle's list among the normal ones (if it is normal), followed by its
+# big partners in ascending index. Everything depends only on the positions and h, not on
+# the number of threads. The cut: the one-level search is kept, bit for bit, unless
+# h_max > 1.5 h_98 — any nearly uniform h stays there; above, a cut lower than h_98 pays
+# (on the collision state the tail is smooth: h_90 = 1.8, h_98 = 3.7, h_max = 19 times the
+# median; the cost is least near h_80, 0.14 s against 0.5 s at h_98 and 4-6 s for one level).
+
+_H_SPREAD = 1.5
+_CUT_PERCENTILES = (50.0, 60.0, 70.0, 80.0, 90.0, 95.0, 98.0)
+_BIG_COST = 15.0
+
+
+def _h_cut(h, d):
+    """The cut between "normal" and "big" smoothing lengths, or None for the one-level search.
+
+    None (the one-level cell list, unchanged) unless h_max > _H_SPREAD times the 98th
+    percentile of h. Else the percentile of :data:`_CUT_PERCENTILES` with the least estimated
+    cost: a normal particle scans about (h_cut / h_i)^d times its neighbour volume, a big one
+    costs about _BIG_COST such units (measured on a collision state in 3-D).
+    """
+    if float(h.max()) <= _H_SPREAD * float(np.percentile(h, _CUT_PERCENTILES[-1])):
+        return None
+    cuts = np.percentile(h, _CUT_PERCENTILES)
+    best, best_cost = None, np.inf
+    for h_cut in cuts:
+        normal = h[h <= h_cut]
+        cost = float(np.sum((h_cut / normal) ** d)) + _BIG_COST * (h.size - normal.size)
+        if cost < best_cost:
+            best, best_cost = float(h_cut), cost
+    return best
+
+
+@jit(inline="always")
+def _axis_cells(v, r, lo, side, n):
+    """Cells [c0, c1] along one axis that hold every point within r of coordinate v.
+
+    A point passing a distance test against r differs from v by at most r (1 + a few ulps)
+    along each axis, so it lies in [v - r', v + r'] with r' = r (1 + 1e-9); rounding is
+    monotone, so its cell int((p - lo) / side) lies between those of v - r' and v + r'.
+    """
+    r = r * (1.0 + 1e-9)
+    f0 = np.floor((v - r - lo) / side)
+    f1 = np.floor((v + r - lo) / side)
+    return int(min(max(f0, 0.0), n - 1.0)), int(min(max(f1, 0.0), n - 1.0))
+
+
+@jit(inline="always")
+def _big_scan(q, big, x, h, is_big, lo, side, nc, start, order, support, gather, a, b, p,
+              store):
+    """List entries (a[p], b[p]), (a[p+1], b[p+1]), ... — b in the list of a — of the pairs
+    of big particle J = big[q], from the cells within support * h_J of it (with ``store``;
+    else only counted); returns p plus their number.
+
+    Symmetric: a pair of two big particles is taken by the one with the larger h (ties: the
+    smaller index), whose search surely holds it; a pair enters both lists. Gather: J sees k
+    if r <= support h_J; a normal k sees J if r <= support h_k (a big k sees J from its own
+    search). So every entry appears once.
+    """
+    d = x.shape[1]
+    jb = big[q]
+    hj = h[jb]
+    rg = support * hj
+    rg2 = rg * rg
+    half = 0.5 * support
+    l0, u0 = _axis_cells(x[jb, 0], rg, lo[0], side, nc[0])
+    l1, u1 = 0, 0
+    l2, u2 = 0, 0
+    if d > 1:
+        l1, u1 = _axis_cells(x[jb, 1], rg, lo[1], side, nc[1])
+    if d > 2:
+        l2, u2 = _axis_cells(x[jb, 2], rg, lo[2], side, nc[2])
+    for a0 in range(l0, u0 + 1):
+        for a1 in range(l1, u1 + 1):
+            cell0 = (a0 * nc[1] + a1) * nc[2]
+            for t in range(start[cell0 + l2], start[cell0 + u2 + 1]):
+                k = order[t]
+                if k == jb:
+                    continue
+                acc = _dist2(x, jb, k)
+                hk = h[k]
+                if gather:
+                    if acc <= rg2:
+                        if store:
+                            a[p] = jb
+                            b[p] = k
+                        p += 1
+                    if not is_big[k]:
+                        rk = support * hk
+                        if acc <= rk * rk:
+                            if store:
+                                a[p] = k
+                                b[p] = jb
+                            p += 1
+                else:
+                    if is_big[k] and (hk > hj or (hk == hj and k < jb)):
+                        continue              # taken by the search around k
+                    rad = half * (hj + hk)
+                    if acc <= rad * rad:
+                        if store:
+                            a[p] = jb
+                            b[p] = k
+                            a[p + 1] = k
+                            b[p + 1] = jb
+                        p += 2
+    return p
+
+
+def _big_count(big, x, h, is_big, lo, side, nc, start, order, support, gather, cnt):
+    """Number of list entries from the search around each big particle."""
+    dummy = np.empty(0, np.int64)
+    for q in prange(big.size):
+        cnt[q] = _big_scan(q, big, x, h, is_big, lo, side, nc, start, order, support, gather,
+                           dummy, dummy, 0, False)
+
+
+def _big_fill(big, x, h, is_big, lo, side, nc, start, order, support, gather, e_start, ea,
+              eb):
+    """The list entries from the search around big[q] into ea, eb[e_start[q]:e_start[q+1]]."""
+    for q in prange(big.size):
+        _big_scan(q, big, x, h, is_big, lo, side, nc, start, order, support, gather, ea, eb,
+                  e_start[q], True)
+
+
+_big_count_serial, _big_count_parallel = serial_and_parallel(_big_count)
+_big_fill_serial, _big_fill_parallel = serial_and_parallel(_big_fill)
+
+
+@jit
+def _group_entries(n, ea, eb):
+    """The entries grouped by list (a stable counting sort), each list in ascending order:
+    the partners of particle i are out[e_off[i]:e_off[i+1]]."""
+    e_off = np.zeros(n + 1, np.int64)
+    for k in range(ea.size):
+        e_off[ea[k] + 1] += 1
+    for i in range(n):
+        e_off[i + 1] += e_off[i]
+    fill = e_off[:-1].copy()
+    out = np.empty(ea.size, np.int64)
+    for k in range(ea.size):
+        out[fill[ea[k]]] = eb[k]
+        fill[ea[k]] += 1
+    for i in range(n):
+        o0 = e_off[i]
+        o1 = e_off[i + 1]
+        if o1 - o0 <= 32:
+            _insertion_sort(out, o0, o1)
+        else:
+            out[o0:o1] = np.sort(out[o0:o1])
+    return e_off, out
+
+
+def _merge_lists(sub_of, normal, sub_off, sub_idx, e_off, eb, offsets, idx):
+    """Per particle: its list among the normal particles (sub_of[i] >= 0: its place in the
+    subset), as particle indices, then its big partners eb[e_off[i]:e_off[i+1]]."""
+    for i in prange(offsets.size - 1):
+        o = offsets[i]
+        s = sub_of[i]
+        if s >= 0:
+            for k in range(sub_off[s], sub_off[s + 1]):
+                idx[o] = normal[sub_idx[k]]
+                o += 1
+        for k in range(e_off[i], e_off[i + 1]):
+            idx[o] = eb[k]
+            o += 1
+
+
+_merge_lists_serial, _merge_lists_parallel = serial_and_parallel(_merge_lists)
+
+
+def _two_level_lists(x, h, support, gather, h_cut):
+    """Full neighbour lists (offsets, idx) for a wide spread of h; see the comment above."""
+    n = x.shape[0]
+    par = n >= PARALLEL_MIN_N
+    is_big = h > h_cut
+    normal = np.flatnonzero(~is_big)
+    big = np.flatnonzero(is_big)
+    m = normal.size
+    if m >= 2:
+        sub_off, sub_idx = _cell_lists(np.ascontiguousarray(x[normal]),
+                                       np.ascontiguousarray(h[normal]), support,
+                                       max(64, 2 * m), gather)
+    else:
+        sub_off, sub_idx = np.zeros(m + 1, np.int64), np.zeros(0, np.int64)
+    # the pairs with a big particle: a grid of all particles, cells of side >= support h_cut
+    lo, side, nc, _, start, order = _bin_particles(x, support * h_cut, max(64, 2 * n))
+    args = (big, x, h, is_big, lo, side, nc, start, order, support, gather)
+    cnt = np.empty(big.size, np.int64)
+    (_big_count_parallel if par else _big_count_serial)(*args, cnt)
+    e_start = np.zeros(big.size + 1, np.int64)
+    np.cumsum(cnt, out=e_start[1:])
+    ea = np.empty(int(e_start[-1]), np.int64)
+    eb = np.empty(int(e_start[-1]), np.int64)
+    (_big_fill_parallel if par else _big_fill_serial)(*args, e_start, ea, eb)
+    e_off, eb = _group_entries(n, ea, eb)
+    sub_of = np.full(n, -1, np.int64)
+    sub_of[normal] = np.arange(m)
+    counts = np.diff(e_off)
+    counts[normal] += np.diff(sub_off)
+    offsets = np.zeros(n + 1, np.int64)
+    np.cumsum(counts, out=offsets[1:])
+    idx = np.empty(int(offsets[-1]), np.int64)
+    (_merge_lists_parallel if par else _merge_lists_serial)(
+        sub_of, normal, sub_off, sub_idx, e_off, eb, offsets, idx)
+    return offsets, idx
+
+
+def _cell_search(x, h, support, gather):
+    """The "cell" method: one cell list, or two levels when a few h are much larger."""
+    support = float(support)
+    gather = bool(gather)
+    h_cut = _h_cut(h, x.shape[1])
+    if h_cut is None:
+        return _cell_lists(x, h, support, max(64, 2 * x.shape[0]), gather)
+    return _two_level_lists(x, h, support, gather, h_cut)
+
+
 @jit
 def _pairs_to_lists(n, pi, pj, x, h, support, gather):
     """CSR lists from i<j pairs, keeping those with r_ij <= support (h_i + h_j) / 2.
@@ -640,6 +880,19 @@ def neighbour_lists(x, h, support=2.0, method="cell", gather=False):
     Returns
     -------
     Neighbours
+
+    Notes
+    -----
+    The "cell" method sizes its cells by the largest h. When a few h are much larger than
+    the rest (``h.max() > 1.5 * np.percentile(h, 98)``, as for ejecta in near-vacuum) it
+    searches on two levels instead: a cut ``h_cut`` (a percentile of h between the 50th and
+    98th, the one of least estimated cost) splits the particles into "normal" (h <= h_cut)
+    and "big" ones; the lists among the normal particles come from the cell list on that
+    subset, with cells sized by ``h_cut``, and every pair with a big particle from a search
+    around each big particle J, over the cells within ``support * h_J`` of a grid of all
+    particles. A list is then the particle's list among the normal ones followed by its big
+    partners in ascending index. The neighbour sets are the same as on one level (and as
+    the other methods'); for nearly uniform h the one-level lists are used unchanged.
     """
     x = as_positions(x)
     n = x.shape[0]
@@ -651,7 +904,7 @@ def neighbour_lists(x, h, support=2.0, method="cell", gather=False):
     if n < 2:
         return Neighbours(np.zeros(n + 1, np.int64), np.zeros(0, np.int64))
     if method == "cell":
-        offsets, idx = _cell_lists(x, h, float(support), max(64, 2 * n), bool(gather))
+        offsets, idx = _cell_search(x, h, float(support), bool(gather))
     else:
         pairs = SEARCHES[method](x, float(support) * float(h.max()))
         offsets, idx = _pairs_to_lists(n, pairs.i, pairs.j, x, h, float(support), bool(gather))

@@ -136,3 +136,104 @@ def test_cell_lists_of_a_dense_clump_are_exact():
     assert np.array_equal(cell.offsets, ref.offsets)
     assert cell.offsets[n // 2] > 0.9 * (n // 2) ** 2          # the clump: everyone sees everyone
     assert as_list_sets(cell) == as_list_sets(ref)
+
+
+def spread_h_distribution(dim, n_blob, n_out, seed):
+    """A dense uniform blob with h ~ its spacing plus sparse outliers around it with 5-30
+    times larger h (ejecta in near-vacuum): h_max is far above the 98th percentile."""
+    rng = np.random.default_rng(seed)
+    blob = rng.uniform(0, 1, (n_blob, dim))
+    spacing = n_blob ** (-1 / dim)
+    h_blob = rng.uniform(0.9, 1.3, n_blob) * spacing
+    out = rng.uniform(-1.5, 2.5, (n_out, dim))
+    h_out = rng.uniform(5, 30, n_out) * spacing
+    x = np.concatenate([blob, out])
+    h = np.concatenate([h_blob, h_out])
+    perm = rng.permutation(x.shape[0])             # big particles anywhere in the index range
+    return x[perm], h[perm]
+
+
+@pytest.mark.parametrize("dim, n_blob, n_out", [(1, 3000, 40), (2, 3000, 40), (3, 3000, 40)])
+@pytest.mark.parametrize("gather", (False, True))
+def test_cell_lists_with_a_wide_spread_of_h_are_exact(dim, n_blob, n_out, gather):
+    """A few particles with much larger h: the two-level cell search gives the brute-force
+    neighbour sets (symmetric lists in symmetric mode), the same arrays for 1 and 2 threads."""
+    import numba
+
+    from sphcourse.neighbours import _h_cut, neighbour_lists
+
+    x, h = spread_h_distribution(dim, n_blob, n_out, seed=20 + dim)
+    for hh in (h, 1.3 * h):
+        assert _h_cut(hh, dim) is not None                  # the two-level search is used
+        cell = neighbour_lists(x, hh, 2.0, "cell", gather)
+        ref = neighbour_lists(x, hh, 2.0, "brute", gather)
+        assert np.array_equal(cell.offsets, ref.offsets)
+        sets = as_list_sets(cell)
+        assert sets == as_list_sets(ref)
+        assert cell.idx.size == sum(len(s) for s in sets)  # no duplicates
+        big = np.flatnonzero(hh > _h_cut(hh, dim))
+        assert sum(len(sets[j]) for j in big) > 0              # the big particles have partners
+        if not gather:
+            assert all(i in sets[j] for i in range(len(sets)) for j in sets[i])
+        saved = numba.get_num_threads()
+        lists = {}
+        try:
+            for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+                numba.set_num_threads(threads)
+                lists[threads] = neighbour_lists(x, hh, 2.0, "cell", gather)
+        finally:
+            numba.set_num_threads(saved)
+        for one in lists.values():
+            assert np.array_equal(one.offsets, cell.offsets) and np.array_equal(one.idx, cell.idx)
+
+
+@pytest.mark.parametrize("gather", (False, True))
+def test_two_level_search_on_pairs_at_the_radius_and_coincident_particles(gather):
+    """Borderline pairs are decided as in the brute-force lists: a lattice of spacing 0.25
+    (exact in binary) with h = 0.25 (pairs at exactly r = 2h), a few copies on top of
+    others and big particles on lattice points with h = 1, 2 (pairs at exactly 2h_J)."""
+    from sphcourse.neighbours import _h_cut, neighbour_lists
+
+    s = np.arange(12) * 0.25
+    grids = np.meshgrid(s, s, s, indexing="ij")
+    x = np.stack([g.ravel() for g in grids], axis=1)
+    x = np.concatenate([x, x[:3], x[[100, 500, 900]]])
+    h = np.full(x.shape[0], 0.25)
+    h[-3:] = (1.0, 2.0, 2.0)
+    assert _h_cut(h, 3) is not None
+    cell = neighbour_lists(x, h, 2.0, "cell", gather)
+    ref = neighbour_lists(x, h, 2.0, "brute", gather)
+    assert np.array_equal(cell.offsets, ref.offsets)
+    assert as_list_sets(cell) == as_list_sets(ref)
+
+
+def test_nearly_uniform_h_keeps_the_one_level_lists():
+    """h within a factor 1.5 of its 98th percentile: the one-level cell list, unchanged."""
+    from sphcourse.neighbours import _cell_lists, _h_cut, neighbour_lists
+
+    rng = np.random.default_rng(5)
+    x = rng.uniform(0, 1, (2500, 3))
+    h = rng.uniform(0.6, 1.4, 2500) * 1.2 / 2500 ** (1 / 3)
+    h[0] = 1.45 * np.percentile(h, 98)          # one outlier, but not far enough out
+    assert _h_cut(h, 3) is None
+    for gather in (False, True):
+        got = neighbour_lists(x, h, 2.0, "cell", gather)
+        off, idx = _cell_lists(as_positions(x), h, 2.0, 5000, gather)
+        assert np.array_equal(got.offsets, off) and np.array_equal(got.idx, idx)
+
+
+@pytest.mark.parametrize("gather", (False, True))
+def test_two_level_search_with_a_smooth_tail_of_h(gather):
+    """h following the density of a Gaussian blob (h ~ rho^(-1/3)), a smooth heavy tail as
+    after a collision: the cut goes below the 98th percentile, the sets stay exact."""
+    from sphcourse.neighbours import _h_cut, neighbour_lists
+
+    rng = np.random.default_rng(8)
+    x = rng.normal(0, 1, (3000, 3))
+    h = 0.25 * np.exp(np.sum(x ** 2, axis=1) / 6)
+    h_cut = _h_cut(h, 3)
+    assert h_cut is not None and h_cut < np.percentile(h, 95)
+    cell = neighbour_lists(x, h, 2.0, "cell", gather)
+    ref = neighbour_lists(x, h, 2.0, "kdtree", gather)
+    assert np.array_equal(cell.offsets, ref.offsets)
+    assert as_list_sets(cell) == as_list_sets(ref)
