@@ -471,6 +471,16 @@ def _conserved(state, evolve_e):
     return float(tot[0]), tot[4:4 + d].copy(), float(tot[1]), float(tot[2]), float(tot[3]), ang
 
 
+def _signal_speed(state, scene):
+    """Per particle: the sound speed plus every effect's extra signal speed (viscosity)."""
+    vsig = state["c"].copy()
+    for eff in scene.effects:
+        extra = getattr(eff, "signal_speed", None)
+        if extra is not None:
+            vsig += extra(state)
+    return vsig
+
+
 def _dt_limits(state, scene, cfl):
     """The three time-step limits: Courant, acceleration/softening and energy.
 
@@ -486,11 +496,7 @@ def _dt_limits(state, scene, cfl):
     h = state["h"]
     dt_c = np.inf
     if "c" in state:
-        vsig = state["c"].copy()
-        for eff in scene.effects:
-            extra = getattr(eff, "signal_speed", None)
-            if extra is not None:
-                vsig += extra(state)
+        vsig = _signal_speed(state, scene)
         with np.errstate(divide="ignore", invalid="ignore"):
             dt_c = float(np.min(h / vsig)) if np.any(vsig > 0) else np.inf
     amag = np.sqrt(np.sum(state["dvdt"] ** 2, axis=1))
@@ -515,11 +521,7 @@ def _collapsed(state, scene, step, t, dt):
     h = state["h"]
     with np.errstate(divide="ignore", invalid="ignore"):
         if kind == 0:
-            vsig = state["c"].copy()
-            for eff in scene.effects:
-                extra = getattr(eff, "signal_speed", None)
-                if extra is not None:
-                    vsig += extra(state)
+            vsig = _signal_speed(state, scene)
             i = int(np.argmin(h / vsig))
             why = (f"the Courant limit h/v_sig of particle {i} (h = {h[i]:.3g}, v_sig = {vsig[i]:.3g}): "
                    "a particle's smoothing length shrank or its signal speed blew up")
