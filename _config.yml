@@ -4,7 +4,8 @@ author: "the sphcourse authors"
 copyright: "2026"
 logo: ""
 only_build_toc_files: true
-exclude_patterns: [_build, "**.ipynb_checkpoints", README.md, "benchmarks/**", "tests/**", ".ci/**", "report/**"]
+exclude_patterns: [_build, "**.ipynb_checkpoints", README.md, "benchmarks/**", "tests/**", ".ci/**", "report/**",
+                   ".venv/**", "venv/**", "**/site-packages/**"]   # a virtual environment made here
 
 execute:
   # Every notebook is run on every build, so a stale or broken notebook cannot hide.
