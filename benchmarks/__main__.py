@@ -130,12 +130,40 @@ def _lattice_scene(n1, n_steps, seed=0):
                  TimeControl(dt=1e-5, n_steps=n_steps))
 
 
+def _compute_reference():
+    """A parallel loop of pure arithmetic (square roots, no memory traffic): its speed-up,
+    timed between the SPH runs, shows how many cores the machine really gave at the time."""
+    import numba
+
+    @numba.njit(parallel=True, cache=False)
+    def roots(a, reps):
+        out = np.empty(a.size)
+        for i in numba.prange(a.size):
+            s = 0.0
+            for r in range(reps):
+                s += np.sqrt(a[i] + r)
+            out[i] = s
+        return out
+
+    a = np.random.default_rng(0).random(4096)
+    roots(a, 1)
+
+    def once():
+        t0 = time.perf_counter()
+        roots(a, 200)                   # ~2 ms on one core
+        return time.perf_counter() - t0
+    return once
+
+
 def bench_sph_3d(n1_list, n_steps, thread_n1, repeats=3):
     """3-D SPH (density, EOS, pressure, viscosity and the neighbour search) per step.
 
     Interference from other processes only ever adds time, so every number is the best of
-    ``repeats`` runs; one thread and all threads are run alternately, so that a busy spell
-    of the machine hits both alike.
+    ``repeats`` runs. ``thread_n1`` lists (n1, steps, runs) for the thread comparison: runs
+    on one thread and on all alternate, so that a busy spell of the machine hits both alike,
+    and every step is timed on its own (from the run's progress calls). The speed-up is the
+    ratio of the 10th percentiles of the step times (a step that nothing else on the machine
+    slowed down), with those of the fastest steps and of the medians beside it.
     """
     import numba
 
@@ -153,20 +181,30 @@ def bench_sph_3d(n1_list, n_steps, thread_n1, repeats=3):
     threads = {}
     full = numba.get_num_threads()
     counts = sorted({1, full})
-    for n1 in thread_n1:
-        best = {nt: float("inf") for nt in counts}
+    reference = _compute_reference()
+    for n1, steps, reps in thread_n1:
+        per_step = {nt: [] for nt in counts}
+        ref = {nt: [] for nt in counts}
         for nt in counts:
             numba.set_num_threads(nt)
             run(_lattice_scene(n1, 1))
-        for _ in range(repeats):
+        for _ in range(reps):
             for nt in counts:
                 numba.set_num_threads(nt)
-                t0 = time.perf_counter()
-                run(_lattice_scene(n1, n_steps))
-                best[nt] = min(best[nt], time.perf_counter() - t0)
+                stamps = []
+                run(_lattice_scene(n1, steps), progress=lambda step, t: stamps.append(time.perf_counter()))
+                per_step[nt].extend(np.diff(stamps).tolist())   # step 2 on: no set-up inside
+                ref[nt].extend(reference() for _ in range(10))
         numba.set_num_threads(full)
-        threads[n1**3] = {"one_thread_s": best[1], "all_threads_s": best[full], "threads": full,
-                          "speedup": best[1] / best[full], "best_of": repeats}
+        q = {nt: {"min": float(np.min(ts)), "p10": float(np.percentile(ts, 10)),
+                  "median": float(np.median(ts))} for nt, ts in per_step.items()}
+        threads[n1**3] = {"one_thread_step_s": q[1], "all_threads_step_s": q[full], "threads": full,
+                          "steps_timed": len(per_step[1]), "runs": reps,
+                          "speedup": q[1]["p10"] / q[full]["p10"],
+                          "speedup_min": q[1]["min"] / q[full]["min"],
+                          "speedup_median": q[1]["median"] / q[full]["median"],
+                          "reference_speedup": float(np.percentile(ref[1], 10) /
+                                                     np.percentile(ref[full], 10))}
     from sphcourse.neighbours import neighbour_lists
     sc = _lattice_scene(n1_list[-1], 1)
     f = sc.particles.fields
@@ -229,10 +267,20 @@ def markdown(res):
                          f"{r['particle_steps_per_s']:.3g} | "
                          f"{part.get('neighbour_search', 0):.1f} | {part.get('density_summation', 0):.1f} | "
                          f"{part.get('pressure_force', 0):.1f} | {part.get('monaghan_viscosity', 0):.1f} |")
-        lines += ["", "| particles | 1 thread (s) | all threads (s) | speed-up |", "|---|---|---|---|"]
+        lines += ["", "**Threads: the same steps on one thread and on all** (runs alternate; every "
+                      "step timed; the speed-up of the 10th percentile of the step times, with the "
+                      "fastest steps' and the medians' beside it; last column: a loop of pure "
+                      "arithmetic timed between the runs, what the machine's cores gave at the time)", "",
+                  "| particles | steps timed | 1 thread, p10 (ms) | all threads, p10 (ms) "
+                  "| speed-up (p10) | fastest | median | arithmetic reference |",
+                  "|---|---|---|---|---|---|---|---|"]
         for n, t in s3["threads"].items():
-            lines.append(f"| {n} | {t['one_thread_s']:.3f} | {t['all_threads_s']:.3f} "
-                         f"({t['threads']}) | {t['speedup']:.2f}x |")
+            if "one_thread_step_s" not in t:            # results.json of an older version
+                continue
+            lines.append(f"| {n} | {t['steps_timed']} × 2 | {t['one_thread_step_s']['p10'] * 1e3:.2f} | "
+                         f"{t['all_threads_step_s']['p10'] * 1e3:.2f} ({t['threads']}) | "
+                         f"**{t['speedup']:.2f}x** | {t['speedup_min']:.2f}x | "
+                         f"{t['speedup_median']:.2f}x | {t['reference_speedup']:.2f}x |")
         la = s3.get("load_average")
         if la:
             lines += ["", f"Load average {', '.join(f'{v:.2f}' for v in la['start'])} at the start, "
@@ -258,7 +306,8 @@ def main(argv=None):
     res["scaling"] = bench_scaling(ns, repeats)
     print("3-D SPH ...", flush=True)
     res["sph_3d"] = bench_sph_3d([16, 27] if args.quick else [16, 27, 46], 3 if args.quick else 5,
-                                 [16] if args.quick else [16, 25, 46])
+                                 [(16, 30, 2)] if args.quick else
+                                 [(16, 100, 3), (25, 40, 3), (46, 10, 3)])
     try:
         from benchmarks import gravity as gravity_bench
     except ImportError:          # the gravity section is optional

@@ -22,7 +22,7 @@ from .effects.base import EVOLVED
 from .integrators import get_integrator
 from .kernels import get_kernel
 from .neighbours import SEARCHES, as_positions, neighbour_lists
-from ._jit import jit
+from ._jit import jit, prange, serial_and_parallel
 
 __all__ = ["Particles", "TimeControl", "Snapshots", "Scene", "SceneError", "SimulationUnstable",
            "RunResult", "run", "Checkpoints", "save_checkpoint", "load_checkpoint", "latest_checkpoint"]
@@ -423,41 +423,79 @@ class RunResult:
         }
 
 
-@jit
+#: particles per partial sum of the run's bookkeeping (the totals and the state checks):
+#: fixed, so the totals are the same for any number of threads
+_BOOK_BLOCK = 4096
+#: below this many particles the bookkeeping runs serially: a parallel region costs ~10 us
+#: to start, more than it saves on a few blocks (and the copies are memory-bound anyway)
+_BOOK_PARALLEL_MIN = 8 * _BOOK_BLOCK
+#: particles summed plainly before their sum enters the compensated sum: 16 terms add an
+#: error of a few ulp of their own sum, far below what compensation guards against
+_GROUP = 16
+
+
+@jit(inline="always")
+def _neumaier_add(s, c, q, val):
+    """s[q] += val with Neumaier's compensation collected in c[q]."""
+    t = s[q] + val
+    if abs(s[q]) >= abs(val):
+        c[q] += (s[q] - t) + val
+    else:
+        c[q] += (val - t) + s[q]
+    s[q] = t
+
+
 def _conserved_sums(m, x, v, e, phi, use_e, use_phi):
-    """One pass over the particles: mass, momentum, kinetic, internal and potential energy
-    and angular momentum, each summed with Neumaier's compensation (more accurate than
-    numpy's pairwise sums, and serial, so independent of the thread count)."""
+    """Mass, kinetic, internal and potential energy, momentum and angular momentum, summed
+    with Neumaier's compensation (more accurate than numpy's pairwise sums).
+
+    Groups of :data:`_GROUP` particles are summed plainly and the group sums compensated;
+    the particles are taken in fixed blocks of :data:`_BOOK_BLOCK` (in parallel), whose
+    compensated sums are then added in block order: the result does not depend on the
+    number of threads.
+    """
     n, d = x.shape
     na = 3 if d == 3 else (1 if d == 2 else 0)
     nq = 4 + d + na                      # mass, ek, ei, ep, momentum[d], angular momentum
-    s = np.zeros(nq)
-    c = np.zeros(nq)
-    term = np.zeros(nq)
-    for i in range(n):
-        mi = m[i]
-        term[0] = mi
-        v2 = 0.0
-        for k in range(d):
-            v2 += v[i, k] * v[i, k]
-            term[4 + k] = mi * v[i, k]
-        term[1] = 0.5 * mi * v2
-        term[2] = mi * e[i] if use_e else 0.0
-        term[3] = 0.5 * mi * phi[i] if use_phi else 0.0
-        if d == 3:
-            term[7] = mi * (x[i, 1] * v[i, 2] - x[i, 2] * v[i, 1])
-            term[8] = mi * (x[i, 2] * v[i, 0] - x[i, 0] * v[i, 2])
-            term[9] = mi * (x[i, 0] * v[i, 1] - x[i, 1] * v[i, 0])
-        elif d == 2:
-            term[6] = mi * (x[i, 0] * v[i, 1] - x[i, 1] * v[i, 0])
+    nb = (n + _BOOK_BLOCK - 1) // _BOOK_BLOCK
+    part = np.zeros((nb, 2, nq))         # per block: the sums and their compensations
+    for b in prange(nb):
+        s = part[b, 0]
+        c = part[b, 1]
+        g = np.zeros(nq)                 # the current group's plain sums
+        i1 = min(n, (b + 1) * _BOOK_BLOCK)
+        for g0 in range(b * _BOOK_BLOCK, i1, _GROUP):
+            g[:] = 0.0
+            for i in range(g0, min(i1, g0 + _GROUP)):
+                mi = m[i]
+                g[0] += mi
+                v2 = 0.0
+                for k in range(d):
+                    v2 += v[i, k] * v[i, k]
+                    g[4 + k] += mi * v[i, k]
+                g[1] += 0.5 * mi * v2
+                if use_e:
+                    g[2] += mi * e[i]
+                if use_phi:
+                    g[3] += 0.5 * mi * phi[i]
+                if d == 3:
+                    g[7] += mi * (x[i, 1] * v[i, 2] - x[i, 2] * v[i, 1])
+                    g[8] += mi * (x[i, 2] * v[i, 0] - x[i, 0] * v[i, 2])
+                    g[9] += mi * (x[i, 0] * v[i, 1] - x[i, 1] * v[i, 0])
+                elif d == 2:
+                    g[6] += mi * (x[i, 0] * v[i, 1] - x[i, 1] * v[i, 0])
+            for q in range(nq):
+                _neumaier_add(s, c, q, g[q])
+    tot = np.zeros(nq)
+    comp = np.zeros(nq)
+    for b in range(nb):
         for q in range(nq):
-            t = s[q] + term[q]
-            if abs(s[q]) >= abs(term[q]):
-                c[q] += (s[q] - t) + term[q]
-            else:
-                c[q] += (term[q] - t) + s[q]
-            s[q] = t
-    return s + c
+            _neumaier_add(tot, comp, q, part[b, 0, q])
+            _neumaier_add(tot, comp, q, part[b, 1, q])
+    return tot + comp
+
+
+_conserved_sums_serial, _conserved_sums_parallel = serial_and_parallel(_conserved_sums)
 
 
 def _conserved(state, evolve_e):
@@ -466,7 +504,8 @@ def _conserved(state, evolve_e):
     d = x.shape[1]
     e = state["e"] if evolve_e else m
     phi = state.get("phi", m)
-    tot = _conserved_sums(m, x, v, e, phi, bool(evolve_e), "phi" in state)
+    tot = (_conserved_sums_parallel if m.size >= _BOOK_PARALLEL_MIN else _conserved_sums_serial)(
+        m, x, v, e, phi, bool(evolve_e), "phi" in state)
     ang = tot[4 + d:].copy()
     return float(tot[0]), tot[4:4 + d].copy(), float(tot[1]), float(tot[2]), float(tot[3]), ang
 
@@ -546,21 +585,51 @@ def _cfl_dt(state, scene, cfl):
     return min(_dt_limits(state, scene, cfl))
 
 
-@jit
+_EXPONENT = np.uint64(0x7FF0000000000000)     # all exponent bits set: inf or NaN
+_SIGN = np.uint64(0x8000000000000000)
+
+
 def _all_good(a, floor):
-    """True if every value of ``a`` is finite and (floor 1: > 0; floor 2: >= 0; 0: any)."""
-    for k in range(a.size):
-        val = a[k]
-        if not np.isfinite(val) or (floor == 1 and val <= 0.0) or (floor == 2 and val < 0.0):
+    """True if every value of the float64 array ``a`` (1-D) is finite and (floor 1: > 0;
+    floor 2: >= 0; 0: any).
+
+    Tested on the bit patterns: inf and NaN have every exponent bit set; a number is < 0
+    if its sign bit is set and it is not -0.0, and <= 0 also if it is +0.0. Integer tests
+    or-ed together vectorise (a float test with an early exit does not): several times
+    faster, and this runs on every field after every step. In blocks, in parallel.
+    """
+    u = a.view(np.uint64)
+    nb = (u.size + _BOOK_BLOCK - 1) // _BOOK_BLOCK
+    ok = np.ones(nb, np.bool_)
+    for b in prange(nb):
+        bad = False
+        for k in range(b * _BOOK_BLOCK, min(u.size, (b + 1) * _BOOK_BLOCK)):
+            w = u[k]
+            bad |= (w & _EXPONENT) == _EXPONENT
+            if floor == 1:
+                bad |= (w >= _SIGN) | (w == 0)
+            elif floor == 2:
+                bad |= w > _SIGN
+        ok[b] = not bad
+    for b in range(nb):
+        if not ok[b]:
             return False
     return True
+
+
+_all_good_serial, _all_good_parallel = serial_and_parallel(_all_good)
 
 
 def _check_state(state, plan, step, t, last_good, scene, dt):
     for name in plan.fields + plan.derivative_fields:
         arr = state[name]
-        if _all_good(arr.reshape(-1), 1 if name == "rho" else (2 if name == "e" else 0)):
-            continue                     # the fast path: one pass, no temporaries
+        floor = 1 if name == "rho" else (2 if name == "e" else 0)
+        if arr.dtype == np.float64 and arr.flags.c_contiguous:
+            good = _all_good_parallel if arr.shape[0] >= _BOOK_PARALLEL_MIN else _all_good_serial
+            if good(arr.reshape(-1), floor):
+                continue                 # the fast path: one pass, no temporaries
+        elif np.all(np.isfinite(arr)) and (floor == 0 or np.all(arr > 0 if floor == 1 else arr >= 0)):
+            continue                     # another type or layout: numpy's tests
         bad = ~np.isfinite(arr)
         if bad.ndim > 1:
             bad = bad.any(axis=1)

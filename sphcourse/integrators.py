@@ -8,7 +8,34 @@ equal cost.
 """
 from __future__ import annotations
 
+import numpy as np
+
+from ._jit import pick, prange, serial_and_parallel
+
 __all__ = ["INTEGRATORS", "leapfrog_kdk", "euler", "get_integrator"]
+
+_BLOCK = 4096
+
+
+def _axpy(out, y, a, x):
+    """out = y + a * x for 1-D arrays (out may be y), in blocks, in parallel: the same
+    numbers as the numpy expression, without its temporaries."""
+    for b in prange((y.size + _BLOCK - 1) // _BLOCK):
+        for k in range(b * _BLOCK, min(y.size, (b + 1) * _BLOCK)):
+            out[k] = y[k] + a * x[k]
+
+
+_axpy_serial, _axpy_parallel = serial_and_parallel(_axpy)
+
+
+def axpy(out, y, a, x):
+    """``out[...] = y + a * x`` for arrays of one shape (``out`` may be ``y``); returns out."""
+    if out.flags.c_contiguous and y.flags.c_contiguous and x.flags.c_contiguous:
+        pick(_axpy_serial, _axpy_parallel, y.shape[0])(out.reshape(-1), y.reshape(-1),
+                                                       float(a), x.reshape(-1))
+    else:
+        np.add(y, a * x, out=out)
+    return out
 
 
 def leapfrog_kdk(state, dt, evaluate, evolve_e):
@@ -27,17 +54,17 @@ def leapfrog_kdk(state, dt, evaluate, evolve_e):
     """
     x, v, a = state["x"], state["v"], state["dvdt"]
     half = 0.5 * dt
-    v_half = v + half * a
-    x += dt * v_half
-    v[:] = v_half + half * a                  # predicted velocity for the force evaluation
+    v_half = axpy(np.empty_like(v), v, half, a)     # v_half = v + dt/2 a
+    axpy(x, x, dt, v_half)                          # x += dt v_half
+    axpy(v, v_half, half, a)                  # predicted velocity for the force evaluation
     if evolve_e:
         e, dedt = state["e"], state["dedt"]
-        e_half = e + half * dedt
-        e[:] = e_half + half * dedt
+        e_half = axpy(np.empty_like(e), e, half, dedt)
+        axpy(e, e_half, half, dedt)
     evaluate()
-    v[:] = v_half + half * state["dvdt"]
+    axpy(v, v_half, half, state["dvdt"])
     if evolve_e:
-        e[:] = e_half + half * state["dedt"]
+        axpy(e, e_half, half, state["dedt"])
 
 
 def euler(state, dt, evaluate, evolve_e):

@@ -274,6 +274,17 @@ def find_pairs(x, radius, method="cell"):
 
 
 # --- full neighbour lists (CSR) for the solver's parallel gather loops ----------------
+def index_type(n):
+    """The integer type of the neighbour indices for ``n`` particles: int32 below 2**31.
+
+    Every pair loop reads ``idx`` once per pair, so half the bytes is half the memory
+    traffic of the largest array of a step (at N = 10^5 with ~58 neighbours: 23 MB instead
+    of 45 MB, which also keeps it below the size from which every allocation is a fresh,
+    page-faulting mapping).
+    """
+    return np.int32 if n < 2**31 else np.int64
+
+
 class Neighbours(NamedTuple):
     """Every neighbour of every particle: ``idx[offsets[i]:offsets[i+1]]`` are the j != i
     with ``r_ij <= support * (h_i + h_j) / 2``.
@@ -283,6 +294,9 @@ class Neighbours(NamedTuple):
     among the normal particles followed by the big partners in ascending index), so a run
     is bit-for-bit reproducible, whatever the number of threads; different methods give
     the same sets, and sums that agree to round-off.
+
+    ``offsets`` is int64; ``idx`` is int32 (int64 from 2**31 particles on, see
+    :func:`index_type`).
 
     Each pair appears twice (in the lists of i and of j), so a loop over particles can
     gather its sums without writing to other particles' slots — which is what lets the
@@ -309,7 +323,7 @@ class Neighbours(NamedTuple):
 # blocks of whole cells; each block writes the lists of its particles one after another
 # into its own stretch of a buffer, without a separate counting pass (the old count-then-fill
 # scheme tested every candidate twice). A block whose stretch turns out too small (only for
-# strongly clustered particles: in 3-D the stretch holds 3/8 of the block's candidates) is
+# strongly clustered particles: in 3-D the stretch holds half the block's candidates) is
 # redone exactly: counted, then written into a second buffer. A last parallel copy puts the
 # lists in particle order. Within a list the neighbours come in the visiting order (rows in
 # cell order, each in ascending sorted position), which depends only on the positions, never
@@ -522,10 +536,12 @@ def _cell_lists(x, h, support, max_cells, gather):
     (_prepare_blocks_parallel if par else _prepare_blocks_serial)(x, h, order, nc, start, cstart,
                                                                   xs, hs, bound, most)
     # a block's stretch: all its candidates in 1-D and 2-D (where most candidates are
-    # neighbours), 3/8 of them in 3-D (uniform particles: 27 % are), at most 512 a particle;
-    # a tight stretch matters: the kernel zeroes every page the block touches
+    # neighbours), half of them in 3-D (uniform particles: 27-34 % are, up to 41 % in a block
+    # at the edge of a lattice whose last cell is partly filled; 3/8 made such blocks
+    # overflow and be redone), at most 512 a particle. Only the pages a block writes are
+    # touched, so a generous stretch costs address space, not time
     members = start[cstart[1:]] - start[cstart[:-1]]
-    want = 3 * bound // 8 if d == 3 else bound
+    want = bound // 2 if d == 3 else bound
     cap = np.zeros(nb + 1, np.int64)
     np.cumsum(np.minimum(bound, np.minimum(want, 512 * members) + 256), out=cap[1:])
     pos_type = np.int32 if n < 2**31 else np.int64       # sorted positions: half the bytes
@@ -561,7 +577,7 @@ def _cell_lists(x, h, support, max_cells, gather):
     counts[order] = cnt
     offsets = np.zeros(n + 1, np.int64)
     np.cumsum(counts, out=offsets[1:])
-    idx = np.empty(int(offsets[-1]), np.int64)
+    idx = np.empty(int(offsets[-1]), index_type(n))
     (_assemble_parallel if par else _assemble_serial)(order, pos, cnt, redone, buf, buf2,
                                                       offsets, idx)
     return offsets, idx
@@ -606,7 +622,10 @@ def _h_cut(h, d):
     cost: a normal particle scans about (h_cut / h_i)^d times its neighbour volume, a big one
     costs about _BIG_COST such units (measured on a collision state in 3-D).
     """
-    if float(h.max()) <= _H_SPREAD * float(np.percentile(h, _CUT_PERCENTILES[-1])):
+    h_max = float(h.max())
+    if h_max <= _H_SPREAD * float(h.min()):      # h_98 >= h_min: no sort needed (every step
+        return None                              # of a nearly uniform run takes this exit)
+    if h_max <= _H_SPREAD * float(np.percentile(h, _CUT_PERCENTILES[-1])):
         return None
     cuts = np.percentile(h, _CUT_PERCENTILES)
     best, best_cost = None, np.inf
@@ -768,7 +787,7 @@ def _two_level_lists(x, h, support, gather, h_cut):
                                        np.ascontiguousarray(h[normal]), support,
                                        max(64, 2 * m), gather)
     else:
-        sub_off, sub_idx = np.zeros(m + 1, np.int64), np.zeros(0, np.int64)
+        sub_off, sub_idx = np.zeros(m + 1, np.int64), np.zeros(0, index_type(m))
     # the pairs with a big particle: a grid of all particles, cells of side >= support h_cut
     lo, side, nc, _, start, order = _bin_particles(x, support * h_cut, max(64, 2 * n))
     args = (big, x, h, is_big, lo, side, nc, start, order, support, gather)
@@ -786,7 +805,7 @@ def _two_level_lists(x, h, support, gather, h_cut):
     counts[normal] += np.diff(sub_off)
     offsets = np.zeros(n + 1, np.int64)
     np.cumsum(counts, out=offsets[1:])
-    idx = np.empty(int(offsets[-1]), np.int64)
+    idx = np.empty(int(offsets[-1]), index_type(n))
     (_merge_lists_parallel if par else _merge_lists_serial)(
         sub_of, normal, sub_off, sub_idx, e_off, eb, offsets, idx)
     return offsets, idx
@@ -902,10 +921,11 @@ def neighbour_lists(x, h, support=2.0, method="cell", gather=False):
     if method not in SEARCHES:
         raise ValueError(f"unknown neighbour search {method!r}; known: {', '.join(sorted(SEARCHES))}")
     if n < 2:
-        return Neighbours(np.zeros(n + 1, np.int64), np.zeros(0, np.int64))
+        return Neighbours(np.zeros(n + 1, np.int64), np.zeros(0, index_type(n)))
     if method == "cell":
         offsets, idx = _cell_search(x, h, float(support), bool(gather))
     else:
         pairs = SEARCHES[method](x, float(support) * float(h.max()))
         offsets, idx = _pairs_to_lists(n, pairs.i, pairs.j, x, h, float(support), bool(gather))
+        idx = idx.astype(index_type(n))
     return Neighbours(offsets, idx)

@@ -254,3 +254,84 @@ def test_verlet_skin_reuses_lists_and_changes_nothing_but_round_off(scene_kw):
 def test_skin_is_validated():
     with pytest.raises(SceneError, match="neighbour_skin must be a number in"):
         Scene("s", tube_particles(), [], TimeControl(dt=1e-3, n_steps=1), neighbour_skin=-0.1)
+
+
+# --- the run's bookkeeping: fast kernels against their numpy/fsum twins -----------------------
+_SPECIAL = [np.nan, np.inf, -np.inf, -0.0, 0.0, -1e-310, 1e-310, -5e-324, 5e-324, -1.0, 1.0]
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+@pytest.mark.parametrize("floor", [0, 1, 2])
+def test_state_check_matches_numpy_on_special_values(parallel, floor):
+    """_all_good (bit tests) says what numpy's isfinite and comparisons say, for NaN, inf,
+    signed zeros and denormals, wherever in a multi-block array the value sits."""
+    from sphcourse.engine import _BOOK_BLOCK, _all_good_parallel, _all_good_serial
+
+    check = _all_good_parallel if parallel else _all_good_serial
+    for n in (1, 7, 3 * _BOOK_BLOCK + 5):
+        for where in {0, n // 2, n - 1}:
+            for val in _SPECIAL:
+                a = np.ones(n)
+                a[where] = val
+                expect = bool(np.all(np.isfinite(a)) and
+                              (floor == 0 or np.all(a > 0 if floor == 1 else a >= 0)))
+                assert check(a, floor) == expect, (n, where, val)
+
+
+@pytest.mark.parametrize("d", [1, 2, 3])
+def test_conserved_sums_match_fsum_and_not_the_thread_count(d):
+    """The run's totals (grouped, compensated, blockwise) agree with math.fsum of the same
+    terms to a few ulp of the sum of their magnitudes; serial and parallel versions (and
+    any thread count) give the same bits."""
+    import math
+
+    import numba
+
+    from sphcourse.engine import _conserved_sums_parallel, _conserved_sums_serial
+
+    rng = np.random.default_rng(d)
+    n = 20011
+    m = rng.uniform(0.5, 2.0, n)
+    x = rng.normal(0, 1e3, (n, d))
+    v = rng.normal(0, 1.0, (n, d))
+    v -= np.average(v, axis=0, weights=m)          # total momentum ~0: cancellation
+    e = rng.uniform(1.0, 3.0, n)
+    phi = -rng.uniform(1.0, 2.0, n)
+    got = _conserved_sums_serial(m, x, v, e, phi, True, True)
+    terms = [m, 0.5 * m * (v**2).sum(1), m * e, 0.5 * m * phi] + [m * v[:, k] for k in range(d)]
+    if d == 3:
+        terms += [m * (x[:, 1] * v[:, 2] - x[:, 2] * v[:, 1]),
+                  m * (x[:, 2] * v[:, 0] - x[:, 0] * v[:, 2]),
+                  m * (x[:, 0] * v[:, 1] - x[:, 1] * v[:, 0])]
+    elif d == 2:
+        terms += [m * (x[:, 0] * v[:, 1] - x[:, 1] * v[:, 0])]
+    for q, t in enumerate(terms):
+        scale = float(np.abs(t).sum())
+        assert abs(got[q] - math.fsum(t)) <= 8 * np.finfo(float).eps * scale, q
+    threads = numba.get_num_threads()
+    try:
+        for nt in sorted({1, threads}):
+            numba.set_num_threads(nt)
+            assert np.array_equal(_conserved_sums_parallel(m, x, v, e, phi, True, True), got)
+    finally:
+        numba.set_num_threads(threads)
+
+
+@pytest.mark.parametrize("shape", [(5,), (3000, 3), (70001,)])
+def test_integrator_axpy_gives_numpys_bits(shape):
+    """The integrators' fused update is bit-for-bit numpy's ``y + a * x`` (serial below
+    the parallel threshold, parallel above, and in place)."""
+    from sphcourse.integrators import axpy
+
+    rng = np.random.default_rng(1)
+    y = rng.normal(size=shape)
+    x = rng.normal(size=shape)
+    a = 0.37
+    expect = y + a * x
+    assert np.array_equal(axpy(np.empty_like(y), y, a, x), expect)
+    assert np.array_equal(axpy(y, y, a, x), expect)          # in place
+    z = rng.normal(size=(2,) + shape)[:, ...][0]              # a view, still contiguous
+    assert np.array_equal(axpy(np.empty_like(z), z, a, x), z + a * x)
+    if len(shape) == 2:                                       # not contiguous: numpy path
+        yt = rng.normal(size=shape[::-1]).T
+        assert np.array_equal(axpy(np.empty(shape), yt, a, x), yt + a * x)
