@@ -123,9 +123,13 @@ def test_parallel_effects_do_not_depend_on_the_thread_count(uniform_h):
     finally:
         for (mod, par, _), fn in zip(swaps, kept):
             setattr(mod, par, fn)
+    # lists with int64 indices (a user's own, or from before the lists were int32): same bits
+    assert nbrs.idx.dtype == np.int32
+    wide = _effects(x, v, m, h, e, type(nbrs)(nbrs.offsets, nbrs.idx.astype(np.int64)), kern, 3)
     for key in ref:
         np.testing.assert_array_equal(one[key], ref[key], err_msg=key)
         np.testing.assert_array_equal(serial[key], ref[key], err_msg=key)
+        np.testing.assert_array_equal(wide[key], ref[key], err_msg=key)
     assert np.all(ref["mu"] >= 0) and ref["mu"].max() > 0
 
 
