@@ -267,6 +267,12 @@ def markdown(res):
                          f"{r['particle_steps_per_s']:.3g} | "
                          f"{part.get('neighbour_search', 0):.1f} | {part.get('density_summation', 0):.1f} | "
                          f"{part.get('pressure_force', 0):.1f} | {part.get('monaghan_viscosity', 0):.1f} |")
+        big = [r for r in s3["rows"] if r["particles"] >= 90000]
+        if big:
+            ok = all(r["particle_steps_per_s"] >= 5e5 for r in big) and \
+                50 <= s3["neighbours_per_particle"] <= 60
+            lines += ["", f"Target: >= 5e5 particle-steps / s at N ~ 10^5 with 50-60 neighbours: "
+                          f"{'met' if ok else '**not met**'}."]
         lines += ["", "**Threads: the same steps on one thread and on all** (runs alternate; every "
                       "step timed; the speed-up of the 10th percentile of the step times, with the "
                       "fastest steps' and the medians' beside it; last column: a loop of pure "
@@ -277,10 +283,15 @@ def markdown(res):
         for n, t in s3["threads"].items():
             if "one_thread_step_s" not in t:            # results.json of an older version
                 continue
-            lines.append(f"| {n} | {t['steps_timed']} × 2 | {t['one_thread_step_s']['p10'] * 1e3:.2f} | "
+            lines.append(f"| {n} | {t['steps_timed']} each | {t['one_thread_step_s']['p10'] * 1e3:.2f} | "
                          f"{t['all_threads_step_s']['p10'] * 1e3:.2f} ({t['threads']}) | "
                          f"**{t['speedup']:.2f}x** | {t['speedup_min']:.2f}x | "
                          f"{t['speedup_median']:.2f}x | {t['reference_speedup']:.2f}x |")
+        rows = [t for n, t in s3["threads"].items() if int(n) >= 4000 and "one_thread_step_s" in t]
+        if rows:
+            met = all(t["speedup"] >= 1.8 for t in rows)
+            lines += ["", f"Target: all threads >= 1.8x one thread (2 cores) at every N >= 4000: "
+                          f"{'met' if met else '**not met**'}."]
         la = s3.get("load_average")
         if la:
             lines += ["", f"Load average {', '.join(f'{v:.2f}' for v in la['start'])} at the start, "
