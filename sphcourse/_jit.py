@@ -62,6 +62,13 @@ def serial_and_parallel(func):
     return jit(clone), jit_parallel(func)
 
 
-def pick(serial, parallel, n):
-    """The parallel dispatcher for ``n >= PARALLEL_MIN_N`` particles, else the serial one."""
-    return parallel if n >= PARALLEL_MIN_N else serial
+#: the same for loops that do little arithmetic per element (copies, updates, checks and
+#: totals over the particles): memory-bound, they gain from a second thread only on large
+#: arrays, while every parallel region costs ~10 us to start (measured: the per-step checks
+#: at 4096 particles were slower in parallel than serial)
+PARALLEL_MIN_STREAM = 32768
+
+
+def pick(serial, parallel, n, min_n=PARALLEL_MIN_N):
+    """The parallel dispatcher for ``n >= min_n`` particles, else the serial one."""
+    return parallel if n >= min_n else serial

@@ -22,7 +22,7 @@ from .effects.base import EVOLVED
 from .integrators import get_integrator
 from .kernels import get_kernel
 from .neighbours import SEARCHES, as_positions, neighbour_lists
-from ._jit import jit, prange, serial_and_parallel
+from ._jit import PARALLEL_MIN_STREAM, jit, pick, prange, serial_and_parallel
 
 __all__ = ["Particles", "TimeControl", "Snapshots", "Scene", "SceneError", "SimulationUnstable",
            "RunResult", "run", "Checkpoints", "save_checkpoint", "load_checkpoint", "latest_checkpoint"]
@@ -424,11 +424,9 @@ class RunResult:
 
 
 #: particles per partial sum of the run's bookkeeping (the totals and the state checks):
-#: fixed, so the totals are the same for any number of threads
+#: fixed, so the totals are the same for any number of threads (parallel from
+#: PARALLEL_MIN_STREAM particles on)
 _BOOK_BLOCK = 4096
-#: below this many particles the bookkeeping runs serially: a parallel region costs ~10 us
-#: to start, more than it saves on a few blocks (and the copies are memory-bound anyway)
-_BOOK_PARALLEL_MIN = 8 * _BOOK_BLOCK
 #: particles summed plainly before their sum enters the compensated sum: 16 terms add an
 #: error of a few ulp of their own sum, far below what compensation guards against
 _GROUP = 16
@@ -504,7 +502,7 @@ def _conserved(state, evolve_e):
     d = x.shape[1]
     e = state["e"] if evolve_e else m
     phi = state.get("phi", m)
-    tot = (_conserved_sums_parallel if m.size >= _BOOK_PARALLEL_MIN else _conserved_sums_serial)(
+    tot = pick(_conserved_sums_serial, _conserved_sums_parallel, m.size, PARALLEL_MIN_STREAM)(
         m, x, v, e, phi, bool(evolve_e), "phi" in state)
     ang = tot[4 + d:].copy()
     return float(tot[0]), tot[4:4 + d].copy(), float(tot[1]), float(tot[2]), float(tot[3]), ang
@@ -625,7 +623,7 @@ def _check_state(state, plan, step, t, last_good, scene, dt):
         arr = state[name]
         floor = 1 if name == "rho" else (2 if name == "e" else 0)
         if arr.dtype == np.float64 and arr.flags.c_contiguous:
-            good = _all_good_parallel if arr.shape[0] >= _BOOK_PARALLEL_MIN else _all_good_serial
+            good = pick(_all_good_serial, _all_good_parallel, arr.shape[0], PARALLEL_MIN_STREAM)
             if good(arr.reshape(-1), floor):
                 continue                 # the fast path: one pass, no temporaries
         elif np.all(np.isfinite(arr)) and (floor == 0 or np.all(arr > 0 if floor == 1 else arr >= 0)):

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import pick, prange, serial_and_parallel
+from ._jit import PARALLEL_MIN_STREAM, pick, prange, serial_and_parallel
 
 __all__ = ["INTEGRATORS", "leapfrog_kdk", "euler", "get_integrator"]
 
@@ -31,8 +31,8 @@ _axpy_serial, _axpy_parallel = serial_and_parallel(_axpy)
 def axpy(out, y, a, x):
     """``out[...] = y + a * x`` for arrays of one shape (``out`` may be ``y``); returns out."""
     if out.flags.c_contiguous and y.flags.c_contiguous and x.flags.c_contiguous:
-        pick(_axpy_serial, _axpy_parallel, y.shape[0])(out.reshape(-1), y.reshape(-1),
-                                                       float(a), x.reshape(-1))
+        pick(_axpy_serial, _axpy_parallel, y.shape[0], PARALLEL_MIN_STREAM)(
+            out.reshape(-1), y.reshape(-1), float(a), x.reshape(-1))
     else:
         np.add(y, a * x, out=out)
     return out

@@ -544,7 +544,7 @@ def _cell_lists(x, h, support, max_cells, gather):
     want = bound // 2 if d == 3 else bound
     cap = np.zeros(nb + 1, np.int64)
     np.cumsum(np.minimum(bound, np.minimum(want, 512 * members) + 256), out=cap[1:])
-    pos_type = np.int32 if n < 2**31 else np.int64       # sorted positions: half the bytes
+    pos_type = index_type(n)                              # sorted positions: half the bytes
     buf = np.empty(int(cap[-1]), pos_type)
     pos = np.empty(n, np.int64)
     cnt = np.empty(n, np.int64)
