@@ -318,7 +318,7 @@ def main(argv=None):
     print("3-D SPH ...", flush=True)
     res["sph_3d"] = bench_sph_3d([16, 27] if args.quick else [16, 27, 46], 3 if args.quick else 5,
                                  [(16, 30, 2)] if args.quick else
-                                 [(16, 100, 3), (25, 40, 3), (46, 10, 3)])
+                                 [(16, 100, 3), (25, 40, 3), (46, 20, 3)])
     try:
         from benchmarks import gravity as gravity_bench
     except ImportError:          # the gravity section is optional
