@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from sphcourse import __version__
-from sphcourse._jit import PARALLEL_MIN_N
-from sphcourse.engine import run
-from sphcourse.kernels import get_kernel
+from sphcourse.solver._jit import PARALLEL_MIN_N
+from sphcourse.solver.engine import run
+from sphcourse.solver.kernels import get_kernel
 from sphcourse.scenes import make_scene
 
 HERE = Path(__file__).resolve().parent
@@ -117,7 +117,7 @@ def bench_scaling(ns, repeats):
 
 def _lattice_scene(n1, n_steps, seed=0):
     """A jittered 3-D lattice of n1^3 gas particles, h = 1.2 dx (about 58 neighbours)."""
-    from sphcourse.engine import Particles, Scene, TimeControl
+    from sphcourse.solver.engine import Particles, Scene, TimeControl
 
     s = (np.arange(n1) + 0.5) / n1
     X, Y, Z = np.meshgrid(s, s, s, indexing="ij")
@@ -205,7 +205,7 @@ def bench_sph_3d(n1_list, n_steps, thread_n1, repeats=3):
                           "speedup_median": q[1]["median"] / q[full]["median"],
                           "reference_speedup": float(np.percentile(ref[1], 10) /
                                                      np.percentile(ref[full], 10))}
-    from sphcourse.neighbours import neighbour_lists
+    from sphcourse.solver.neighbours import neighbour_lists
     sc = _lattice_scene(n1_list[-1], 1)
     f = sc.particles.fields
     nbrs = neighbour_lists(f["x"], f["h"], 2.0)

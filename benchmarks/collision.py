@@ -23,8 +23,10 @@ from pathlib import Path
 import numpy as np
 
 from sphcourse import __version__
-from sphcourse.engine import Checkpoints, latest_checkpoint, run
-from sphcourse.planets import DAY, make_planet, read_planet, write_planet, Planet
+from sphcourse.solver.engine import Checkpoints, latest_checkpoint, run
+from sphcourse.constants import DAY
+from sphcourse.scenes.initial_conditions import make_planet
+from sphcourse.io.planet_file import read_planet, write_planet, Planet
 from sphcourse.scenes import make_scene
 
 HERE = Path(__file__).resolve().parent
@@ -72,7 +74,7 @@ def replay_last(coll, work, out):
     is written to ``collision_late.{json,md}``: the cost of a late step, measured again
     after a change of the code without redoing the whole collision.
     """
-    from sphcourse.engine import Particles, Scene, TimeControl, load_checkpoint
+    from sphcourse.solver.engine import Particles, Scene, TimeControl, load_checkpoint
 
     ck = latest_checkpoint(work / "collision")
     saved = load_checkpoint(ck, coll)

@@ -1,4 +1,4 @@
-"""Benchmarks of softened self-gravity (:mod:`sphcourse.gravity`).
+"""Benchmarks of softened self-gravity (:mod:`sphcourse.solver.gravity`).
 
 ``run(quick)`` measures, in one process and one run, so that the ratios mean
 something on any machine:
@@ -31,8 +31,8 @@ import numba
 import numpy as np
 from scipy.spatial import cKDTree
 
-from sphcourse._jit import jit_parallel, prange
-from sphcourse.gravity import brute_gravity, tree_gravity
+from sphcourse.solver._jit import jit_parallel, prange
+from sphcourse.solver.gravity import brute_gravity, tree_gravity
 
 #: what the project aims for (reported, not enforced)
 TARGETS = {

@@ -46,7 +46,7 @@ def _default_source():
 
 
 def _cmd_student(args):
-    from .student import write_student_notebooks
+    from sphcourse.course.student import write_student_notebooks
 
     written = write_student_notebooks(args.outdir, args.source or _default_source())
     for p in written:
@@ -55,7 +55,7 @@ def _cmd_student(args):
 
 
 def _cmd_list(args):
-    from .scenes import SCENES
+    from sphcourse.scenes import SCENES
 
     width = max(len(n) for n in SCENES)
     for name, entry in SCENES.items():
@@ -79,7 +79,7 @@ def _parse_settings(items):
 
 
 def _jsonable(obj):
-    from .study import _jsonable as jsonable   # numpy scalars and arrays to JSON types
+    from sphcourse.course.study import _jsonable as jsonable   # numpy scalars and arrays to JSON types
 
     return jsonable(obj)
 
@@ -109,7 +109,7 @@ def _write_results(out, scene, result, summary, tmp_parent):
     """
     import numpy as np
 
-    from .plotting import plot_profiles, plot_radial
+    from sphcourse.course.plotting import plot_profiles, plot_radial
 
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=tmp_parent))
     try:
@@ -119,7 +119,7 @@ def _write_results(out, scene, result, summary, tmp_parent):
         (tmp / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
         _write_history(tmp / "history.csv", result.history)
         if scene.particles.dim == 3 and "p" in st:     # the settled body, as a Planet file
-            from .planets import Planet, write_planet
+            from sphcourse.io.planet_file import Planet, write_planet
 
             write_planet(Planet(x=st["x"], v=st["v"], m=st["m"], rho=st["rho"], p=st["p"]),
                          tmp / f"Planet{scene.particles.n}.dat",
@@ -178,9 +178,9 @@ def _cmd_run(args):
 
     matplotlib.use("Agg")
 
-    from .analysis import l1_errors, oscillation_measure
-    from .engine import Checkpoints, SimulationUnstable, latest_checkpoint, run
-    from .scenes import make_scene
+    from sphcourse.course.analysis import l1_errors, oscillation_measure
+    from sphcourse.solver.engine import Checkpoints, SimulationUnstable, latest_checkpoint, run
+    from sphcourse.scenes import make_scene
 
     resume_from = None
     if args.resume is not None:
@@ -252,7 +252,8 @@ def _cmd_run(args):
 
 
 def _cmd_planet(args):
-    from .planets import compare_placements, make_planet, write_planet
+    from sphcourse.scenes.initial_conditions import make_planet
+    from sphcourse.io.planet_file import write_planet
 
     planet = make_planet(args.n, method=args.method, seed=args.seed)
     out = Path(args.outdir) / f"Planet{planet.n}.dat"
@@ -268,7 +269,7 @@ def _cmd_figures(args):
 
     matplotlib.use("Agg")
 
-    from .figures import timed
+    from sphcourse.course.figures import timed
 
     files, seconds = timed(args.project, args.outdir, stamp=args.stamp, overwrite=args.overwrite,
                            quick=args.quick, progress=sys.stderr.isatty())
@@ -279,7 +280,7 @@ def _cmd_figures(args):
 
 
 def _cmd_swift_check(args):
-    from .io.swift import check_swift_file
+    from sphcourse.io.swift import check_swift_file
 
     problems = check_swift_file(args.file, params=args.params)
     against = f" (with {args.params})" if args.params else ""
@@ -295,9 +296,9 @@ def _cmd_swift_check(args):
 def _cmd_swift_export(args):
     import warnings
 
-    from .io.swift import (SwiftExportWarning, check_swift_file, swift_commands, swift_parameter_file,
-                           write_swift_ics)
-    from .scenes import make_scene
+    from sphcourse.io.swift import (SwiftExportWarning, check_swift_file, swift_commands,
+                                    swift_parameter_file, write_swift_ics)
+    from sphcourse.scenes import make_scene
 
     out = Path(args.outdir)
     if out.exists() and (not out.is_dir() or any(out.iterdir())) and not args.overwrite:
@@ -393,7 +394,7 @@ def build_parser():
 def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
-    from .engine import SimulationUnstable
+    from sphcourse.solver.engine import SimulationUnstable
 
     try:
         return args.func(args)

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from sphcourse import approx
-from sphcourse.kernels import KERNELS
+from sphcourse.solver import approx
+from sphcourse.solver.kernels import KERNELS
 
 ALL = sorted(KERNELS)
 

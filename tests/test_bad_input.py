@@ -7,7 +7,7 @@ parameters, particle masses and NaN energies), tests/test_cli.py (the same throu
 import numpy as np
 import pytest
 
-from sphcourse.engine import Particles, Scene, SceneError, Snapshots, TimeControl
+from sphcourse.solver.engine import Particles, Scene, SceneError, Snapshots, TimeControl
 from sphcourse.scenes import make_scene, shock_tube
 
 

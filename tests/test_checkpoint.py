@@ -3,7 +3,7 @@ uninterrupted run (fixed and adaptive steps, with and without a Verlet skin, wit
 import numpy as np
 import pytest
 
-from sphcourse.engine import (Checkpoints, SceneError, latest_checkpoint, load_checkpoint, run)
+from sphcourse.solver.engine import Checkpoints, SceneError, latest_checkpoint, load_checkpoint, run
 from sphcourse.scenes import make_scene
 
 

@@ -1,13 +1,13 @@
-"""sphcourse.checks: each planted student mistake is caught with the right message; the
+"""sphcourse.course.checks: each planted student mistake is caught with the right message; the
 course's own kernels, gradients, viscosity and density pass."""
 import math
 
 import numpy as np
 import pytest
 
-from sphcourse import checks
-from sphcourse.checks import check_density, check_kernel, check_kernel_gradient, check_viscosity
-from sphcourse.kernels import KERNELS, get_kernel
+from sphcourse.course import checks
+from sphcourse.course.checks import check_density, check_kernel, check_kernel_gradient, check_viscosity
+from sphcourse.solver.kernels import KERNELS, get_kernel
 
 SIGMA = {1: 2 / 3, 2: 10 / (7 * np.pi), 3: 1 / np.pi}
 

@@ -85,7 +85,7 @@ def test_existing_output_not_overwritten_without_flag(tmp_path):
 
 
 def test_run_planet_relax_writes_the_settled_planet(tmp_path):
-    from sphcourse.planets import read_planet
+    from sphcourse.io.planet_file import read_planet
 
     out = tmp_path / "relax"
     res = cli("run", "planet-relax", "--set", "stop_after=0.5", "--output", str(out))

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from sphcourse.engine import run
-from sphcourse.planets import make_planet
+from sphcourse.solver.engine import run
+from sphcourse.scenes.initial_conditions import make_planet
 from sphcourse.scenes import collision_scene, mutual_escape_speed
 
 

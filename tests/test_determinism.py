@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sphcourse.engine import run
+from sphcourse.solver.engine import run
 from sphcourse.scenes import make_scene
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -39,7 +39,7 @@ def test_sod_lab_adaptive_variable_h_twice_bit_identical():
 
 @pytest.mark.parametrize("gravity", ["brute", "tree"])
 def test_small_planet_with_gravity_twice_bit_identical(gravity):
-    from sphcourse.planets import make_planet
+    from sphcourse.scenes.initial_conditions import make_planet
     from sphcourse.scenes import planet_scene
 
     planet = make_planet(150, method="lattice")
@@ -53,9 +53,9 @@ SCRIPT = r"""
 import json, sys
 import numba
 import numpy as np
-from sphcourse._jit import PARALLEL_MIN_N
-from sphcourse.engine import run
-from sphcourse.planets import make_planet
+from sphcourse.solver._jit import PARALLEL_MIN_N
+from sphcourse.solver.engine import run
+from sphcourse.scenes.initial_conditions import make_planet
 from sphcourse.scenes import planet_scene
 
 gravity, out = sys.argv[1], sys.argv[2]

@@ -5,8 +5,8 @@ import sys
 import numpy as np
 import pytest
 
-from sphcourse.effects import EFFECTS, effect_class, make_effect
-from sphcourse.engine import Particles, Scene, SceneError, SimulationUnstable, TimeControl, run
+from sphcourse.solver.effects import EFFECTS, effect_class, make_effect
+from sphcourse.solver.engine import Particles, Scene, SceneError, SimulationUnstable, TimeControl, run
 from sphcourse.scenes import make_scene
 
 
@@ -46,7 +46,7 @@ def test_no_force_and_missing_energy_refused():
 
 
 def test_adaptive_step_without_sound_speed_uses_the_acceleration_limit():
-    from sphcourse.effects.base import Effect
+    from sphcourse.solver.effects.base import Effect
 
     class Push(Effect):            # a force that needs no EOS
         name = "push"
@@ -117,7 +117,7 @@ def test_only_needed_fields_are_allocated():
 
 
 def test_no_neighbour_search_when_no_effect_uses_one():
-    from sphcourse.effects.base import Effect
+    from sphcourse.solver.effects.base import Effect
 
     class Spring(Effect):
         name = "spring"
@@ -140,7 +140,7 @@ def test_sod_scenes_run_only_declared_effects_and_never_load_gravity():
     every module imported: no undeclared effect runs, no gravity code is even loaded."""
     code = r"""
 import sys, json
-import sphcourse.effects as E
+import sphcourse.solver.effects as E
 calls = []
 orig = E.effect_class
 def effect_class(name):
@@ -154,7 +154,7 @@ def effect_class(name):
         cls._recorded = True
     return cls
 E.effect_class = effect_class
-from sphcourse.engine import run
+from sphcourse.solver.engine import run
 from sphcourse.scenes import make_scene
 out = {}
 for scene in sys.argv[1:]:
@@ -173,8 +173,8 @@ print(json.dumps(out))
         assert out[scene]["called"] == out[scene]["declared"]
     assert "monaghan_viscosity" not in out["sod-lab-inviscid"]["called"]
     loaded = out["modules"]
-    assert "sphcourse.gravity" not in loaded and "sphcourse.effects.gravity" not in loaded, loaded
-    assert "sphcourse.effects.viscosity" in loaded        # the check does see lazily loaded effects
+    assert "sphcourse.solver.gravity" not in loaded and "sphcourse.solver.effects.gravity" not in loaded, loaded
+    assert "sphcourse.solver.effects.viscosity" in loaded        # the check does see lazily loaded effects
 
 
 @pytest.mark.parametrize("integrator", ["leapfrog", "euler"])
@@ -226,7 +226,7 @@ def test_runs_are_bitwise_reproducible():
 
 
 def test_registry_classes_declare_their_fields():
-    from sphcourse.effects.base import FIELDS
+    from sphcourse.solver.effects.base import FIELDS
 
     for name in EFFECTS:
         cls = effect_class(name)
@@ -265,7 +265,7 @@ _SPECIAL = [np.nan, np.inf, -np.inf, -0.0, 0.0, -1e-310, 1e-310, -5e-324, 5e-324
 def test_state_check_matches_numpy_on_special_values(parallel, floor):
     """_all_good (bit tests) says what numpy's isfinite and comparisons say, for NaN, inf,
     signed zeros and denormals, wherever in a multi-block array the value sits."""
-    from sphcourse.engine import _BOOK_BLOCK, _all_good_parallel, _all_good_serial
+    from sphcourse.solver.engine import _BOOK_BLOCK, _all_good_parallel, _all_good_serial
 
     check = _all_good_parallel if parallel else _all_good_serial
     for n in (1, 7, 3 * _BOOK_BLOCK + 5):
@@ -287,7 +287,7 @@ def test_conserved_sums_match_fsum_and_not_the_thread_count(d):
 
     import numba
 
-    from sphcourse.engine import _conserved_sums_parallel, _conserved_sums_serial
+    from sphcourse.solver.engine import _conserved_sums_parallel, _conserved_sums_serial
 
     rng = np.random.default_rng(d)
     n = 20011
@@ -321,7 +321,7 @@ def test_conserved_sums_match_fsum_and_not_the_thread_count(d):
 def test_integrator_axpy_gives_numpys_bits(shape):
     """The integrators' fused update is bit-for-bit numpy's ``y + a * x`` (serial below
     the parallel threshold, parallel above, and in place)."""
-    from sphcourse.integrators import axpy
+    from sphcourse.solver.integrators import axpy
 
     rng = np.random.default_rng(1)
     y = rng.normal(size=shape)

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from sphcourse import __version__
-from sphcourse import figures as F
+from sphcourse.course import figures as F
 
 ROOT = Path(__file__).resolve().parent.parent
 

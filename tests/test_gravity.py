@@ -1,4 +1,4 @@
-"""Softened self-gravity (sphcourse.gravity): the pair law, brute force and the tree.
+"""Softened self-gravity (sphcourse.solver.gravity): the pair law, brute force and the tree.
 
 Tolerances (measured values in brackets, on the development machine):
 
@@ -25,9 +25,9 @@ import pytest
 from scipy.integrate import quad
 from scipy.spatial import cKDTree
 
-from sphcourse import gravity as grav
-from sphcourse.gravity import (GRAVITY_METHODS, gravity, gravity_numpy, potential_energy,
-                               softened_dphidr, softened_phi, tree_gravity)
+from sphcourse.solver import gravity as grav
+from sphcourse.solver.gravity import (GRAVITY_METHODS, gravity, gravity_numpy, potential_energy,
+                                      softened_dphidr, softened_phi, tree_gravity)
 
 
 # --- particle sets ---------------------------------------------------------------------

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from sphcourse.kernels import KERNELS, get_kernel, smoothing_length
+from sphcourse.solver.kernels import KERNELS, get_kernel, smoothing_length
 
 ALL = sorted(KERNELS)
 DIMS = (1, 2, 3)

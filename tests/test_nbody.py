@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from sphcourse.engine import Particles, Scene, TimeControl, run
+from sphcourse.solver.engine import Particles, Scene, TimeControl, run
 
 G = 6.674e-11
 

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from sphcourse.neighbours import SEARCHES, _bin_particles, as_positions, brute_pairs, find_pairs
+from sphcourse.solver.neighbours import SEARCHES, _bin_particles, as_positions, brute_pairs, find_pairs
 
 METHODS = sorted(SEARCHES)
 
@@ -100,8 +100,8 @@ def test_cell_lists_match_brute_force_lists_in_parallel(dim, gather):
     lists, each list without duplicates, and the same arrays for 1 thread and all threads."""
     import numba
 
-    from sphcourse._jit import PARALLEL_MIN_N
-    from sphcourse.neighbours import neighbour_lists
+    from sphcourse.solver._jit import PARALLEL_MIN_N
+    from sphcourse.solver.neighbours import neighbour_lists
 
     rng = np.random.default_rng(10 + dim)
     n = PARALLEL_MIN_N + 500
@@ -123,8 +123,8 @@ def test_cell_lists_match_brute_force_lists_in_parallel(dim, gather):
 def test_cell_lists_of_a_dense_clump_are_exact():
     """Far more neighbours than a uniform distribution has: the blocks' buffers overflow and
     are rebuilt exactly (counted first); the lists still match the brute-force ones."""
-    from sphcourse._jit import PARALLEL_MIN_N
-    from sphcourse.neighbours import neighbour_lists
+    from sphcourse.solver._jit import PARALLEL_MIN_N
+    from sphcourse.solver.neighbours import neighbour_lists
 
     rng = np.random.default_rng(3)
     n = PARALLEL_MIN_N + 1000
@@ -160,7 +160,7 @@ def test_cell_lists_with_a_wide_spread_of_h_are_exact(dim, n_blob, n_out, gather
     neighbour sets (symmetric lists in symmetric mode), the same arrays for 1 and 2 threads."""
     import numba
 
-    from sphcourse.neighbours import _h_cut, neighbour_lists
+    from sphcourse.solver.neighbours import _h_cut, neighbour_lists
 
     x, h = spread_h_distribution(dim, n_blob, n_out, seed=20 + dim)
     for hh in (h, 1.3 * h):
@@ -192,7 +192,7 @@ def test_two_level_search_on_pairs_at_the_radius_and_coincident_particles(gather
     """Borderline pairs are decided as in the brute-force lists: a lattice of spacing 0.25
     (exact in binary) with h = 0.25 (pairs at exactly r = 2h), a few copies on top of
     others and big particles on lattice points with h = 1, 2 (pairs at exactly 2h_J)."""
-    from sphcourse.neighbours import _h_cut, neighbour_lists
+    from sphcourse.solver.neighbours import _h_cut, neighbour_lists
 
     s = np.arange(12) * 0.25
     grids = np.meshgrid(s, s, s, indexing="ij")
@@ -209,7 +209,7 @@ def test_two_level_search_on_pairs_at_the_radius_and_coincident_particles(gather
 
 def test_nearly_uniform_h_keeps_the_one_level_lists():
     """h within a factor 1.5 of its 98th percentile: the one-level cell list, unchanged."""
-    from sphcourse.neighbours import _cell_lists, _h_cut, neighbour_lists
+    from sphcourse.solver.neighbours import _cell_lists, _h_cut, neighbour_lists
 
     rng = np.random.default_rng(5)
     x = rng.uniform(0, 1, (2500, 3))
@@ -226,7 +226,7 @@ def test_nearly_uniform_h_keeps_the_one_level_lists():
 def test_two_level_search_with_a_smooth_tail_of_h(gather):
     """h following the density of a Gaussian blob (h ~ rho^(-1/3)), a smooth heavy tail as
     after a collision: the cut goes below the 98th percentile, the sets stay exact."""
-    from sphcourse.neighbours import _h_cut, neighbour_lists
+    from sphcourse.solver.neighbours import _h_cut, neighbour_lists
 
     rng = np.random.default_rng(8)
     x = rng.normal(0, 1, (3000, 3))

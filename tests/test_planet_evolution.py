@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from sphcourse.engine import run
-from sphcourse.planets import make_planet
+from sphcourse.solver.engine import run
+from sphcourse.scenes.initial_conditions import make_planet
 from sphcourse.scenes import planet_scene
 
 
@@ -24,11 +24,11 @@ def test_relaxation_stops_by_its_rule(relaxed):
 def test_shipped_relaxed_planet_is_what_planet_relax_makes():
     """sphcourse/data/relaxed/Planet1035.dat is the planet-relax scene's result (positions to
     1e-6 of the radius: the run is deterministic, the slack is for compiler round-off)."""
-    from sphcourse.planets import read_planet
-    from sphcourse.scenes import _data_file, make_scene
+    from sphcourse.io.planet_file import read_planet
+    from sphcourse.scenes import data_file, make_scene
 
     res = run(make_scene("planet-relax"))
-    shipped = read_planet(_data_file("relaxed/Planet1035.dat"))
+    shipped = read_planet(data_file("relaxed/Planet1035.dat"))
     R = shipped.radius()
     assert np.max(np.abs(res.state["x"] - shipped.x)) < 1e-6 * R
     np.testing.assert_allclose(res.state["rho"], shipped.rho, rtol=1e-6)
@@ -40,16 +40,16 @@ def test_relaxed_planet_is_stable_for_10_dynamical_times():
     Bounds: 90 % radius and core density drift < 5 %, energy drift < 1e-3, momentum to
     round-off. Measured: r90 -2.5 %, core density +0.62 %, energy -1.1e-5 (436 steps).
     """
-    from sphcourse.analysis import body_measures
+    from sphcourse.course.analysis import body_measures
     from sphcourse.scenes import make_scene
 
     res = run(make_scene("planet-evolve", file="relaxed/Planet1035.dat", t_end=10.0))
     assert res.t == pytest.approx(10 * res.scene.meta["t_dyn"])
     st0 = {**res.scene.particles.fields}
-    from sphcourse.planets import read_planet
-    from sphcourse.scenes import _data_file
+    from sphcourse.io.planet_file import read_planet
+    from sphcourse.scenes import data_file
 
-    st0["rho"] = read_planet(_data_file("relaxed/Planet1035.dat")).rho
+    st0["rho"] = read_planet(data_file("relaxed/Planet1035.dat")).rho
     b0, b1 = body_measures(st0), body_measures(res.state)
     assert abs(b1["r90"] / b0["r90"] - 1) < 0.05
     assert abs(b1["rho_core"] / b0["rho_core"] - 1) < 0.05

@@ -2,10 +2,11 @@
 import numpy as np
 import pytest
 
-from sphcourse.analysis import body_history, body_measures, bound_mass_fraction
-from sphcourse.planets import (DAY, FIGURE5, G, figure5_table, rotational_angular_momentum,
-                               spin_angular_momentum)
-from sphcourse.plotting import collision_geometry
+from sphcourse.course.analysis import body_history, body_measures, bound_mass_fraction
+from sphcourse.constants import DAY, G
+from sphcourse.exact.rotation import FIGURE5, figure5_table, rotational_angular_momentum
+from sphcourse.course.analysis import spin_angular_momentum
+from sphcourse.course.plotting import collision_geometry
 from sphcourse.scenes import mutual_escape_speed
 
 
@@ -83,7 +84,7 @@ def test_collision_geometry_is_the_two_body_problem():
 
 
 def test_cached_run_stores_and_reuses(tmp_path, monkeypatch):
-    from sphcourse import study
+    from sphcourse.course import study
 
     monkeypatch.setenv("SPHCOURSE_CACHE", str(tmp_path))
     a = study.cached_run("sod-lab", {"n_steps": 6}, snapshot_every=3)

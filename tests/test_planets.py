@@ -6,8 +6,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sphcourse.planets import (JUPITER_MASS, JUPITER_RADIUS, Planet, PlanetFileError, make_planet,
-                               polytrope_n1, read_planet, write_planet)
+from sphcourse.constants import JUPITER_MASS, JUPITER_RADIUS
+from sphcourse.io.planet_file import Planet, PlanetFileError, read_planet, write_planet
+from sphcourse.scenes.initial_conditions import make_planet
+from sphcourse.exact.polytrope import polytrope_n1
 
 DATA = Path(__file__).resolve().parent.parent / "sphcourse" / "data"
 GOOD = "0 0 0 0 0 0 1 2 3\n1 0 0 0 1 0 1 2 3\n"

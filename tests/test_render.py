@@ -1,11 +1,11 @@
-"""Column density and slice rendering (sphcourse.render): normalisation, twins, mass, sarracen."""
+"""Column density and slice rendering (sphcourse.course.render): normalisation, twins, mass, sarracen."""
 import numpy as np
 import pytest
 
-from sphcourse import render
-from sphcourse.kernels import KERNELS
-from sphcourse.planets import read_planet
-from sphcourse.scenes import _data_file
+from sphcourse.course import render
+from sphcourse.solver.kernels import KERNELS
+from sphcourse.io.planet_file import read_planet
+from sphcourse.scenes import data_file
 
 
 def _blobs(n=200, seed=3):
@@ -53,7 +53,7 @@ def test_column_density_of_a_planet_holds_its_mass():
     pixels gives the mass to 2.4e-7 (measured; bound 1e-2); with the default
     per-particle normalisation to round-off.
     """
-    p = read_planet(_data_file("Planet1035.dat"))
+    p = read_planet(data_file("Planet1035.dat"))
     h = p.smoothing_length(1.2)
     for exact, tol in ((False, 1e-2), (True, 1e-12)):
         img = render.column_density(p.x, p.m, h, resolution=200, exact_mass=exact)

@@ -1,4 +1,4 @@
-"""Tests of the exact Riemann solver, :mod:`sphcourse.riemann`.
+"""Tests of the exact Riemann solver, :mod:`sphcourse.exact.riemann`.
 
 Reference values are the star-region solutions of Toro's five test
 problems, Table 4.2 of E. F. Toro, *Riemann Solvers and Numerical Methods
@@ -14,13 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from sphcourse.riemann import (
-    RiemannSolution,
-    StarState,
-    exact_solution,
-    star_state,
-    wave_speeds,
-)
+from sphcourse.exact.riemann import RiemannSolution, StarState, exact_solution, star_state, wave_speeds
 
 GAMMA = 1.4
 

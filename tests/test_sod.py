@@ -1,20 +1,17 @@
 """Project 1: the Sod scenes against the exact solution, and the compiled kernels against numpy twins."""
-import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from sphcourse import naive
-from sphcourse.analysis import l1_errors, oscillation_measure
-from sphcourse.effects.density import density_sum
-from sphcourse.effects.eos import ideal_gas
-from sphcourse.effects.pressure import pressure_force
-from sphcourse.effects.viscosity import monaghan_viscosity
-from sphcourse.engine import run
-from sphcourse.kernels import KERNELS, get_kernel
-from sphcourse.neighbours import neighbour_lists
+from sphcourse.solver import naive
+from sphcourse.course.analysis import l1_errors, oscillation_measure
+from sphcourse.solver.effects.density import density_sum
+from sphcourse.solver.effects.eos import ideal_gas
+from sphcourse.solver.effects.pressure import pressure_force
+from sphcourse.solver.effects.viscosity import monaghan_viscosity
+from sphcourse.solver.engine import run
+from sphcourse.solver.kernels import KERNELS, get_kernel
+from sphcourse.solver.neighbours import neighbour_lists
 from sphcourse.scenes import make_scene
 
 

@@ -1,6 +1,6 @@
 """Issue 7: hard cases stay numerically stable and agree with their exact solutions.
 
-Each case is run afresh (no cache) by :mod:`sphcourse.stress`, which also holds the
+Each case is run afresh (no cache) by :mod:`sphcourse.course.hard_cases`, which also holds the
 bounds — the book page "Hard cases" shows the same numbers. Besides the bounds, every
 case is checked here for finite fields, positive density and non-negative internal
 energy in its final state and its whole history.
@@ -10,8 +10,9 @@ import math
 import numpy as np
 import pytest
 
-from sphcourse import sedov, stress
-from sphcourse.engine import SimulationUnstable
+from sphcourse.exact import sedov
+from sphcourse.course import hard_cases
+from sphcourse.solver.engine import SimulationUnstable
 
 
 def assert_sane(res):
@@ -29,10 +30,10 @@ def assert_sane(res):
 
 
 # --- 1-D Riemann problems ---------------------------------------------------------------------
-@pytest.mark.parametrize("case", list(stress.RIEMANN_CASES))
+@pytest.mark.parametrize("case", list(hard_cases.RIEMANN_CASES))
 def test_riemann_case_matches_exact_solution(case):
-    res = stress.riemann_case(case)
-    spec = stress.RIEMANN_CASES[case]
+    res = hard_cases.riemann_case(case)
+    spec = hard_cases.RIEMANN_CASES[case]
     assert res.t == pytest.approx(spec.t_end, abs=1e-12)
     assert {"L1_rho", "L1_v", "L1_p", "L1_e", "energy_drift", "momentum_change"} <= set(res.bounds)
     assert_sane(res)
@@ -84,7 +85,7 @@ def test_sedov_solution_holds_the_energy_and_mass():
 
 
 def test_sedov_blast_against_similarity_solution():
-    res = stress.sedov_blast()
+    res = hard_cases.sedov_blast()
     assert res.meta["n"] == 16**3
     assert res.extra["xi0"] == pytest.approx(sedov.sedov_xi0(5.0 / 3.0))
     assert {"radius_error", "energy_drift", "momentum_change"} <= set(res.bounds)
@@ -95,15 +96,15 @@ def test_sedov_blast_with_the_symmetric_energy_equation_stops_cleanly():
     """The manual's symmetric form cools the cold particles at the blast's edge to zero:
     the run stops with a message naming the energy limit, not with NaN."""
     with pytest.raises(SimulationUnstable) as info:
-        stress.sedov_blast(n_side=12, energy_form="symmetric")
+        hard_cases.sedov_blast(n_side=12, energy_form="symmetric")
     assert "energy" in str(info.value) and info.value.particles
 
 
 def test_asymmetric_energy_form_against_numpy_twin():
-    from sphcourse.effects.eos import ideal_gas
-    from sphcourse.effects.pressure import pressure_force
-    from sphcourse.kernels import get_kernel
-    from sphcourse.neighbours import neighbour_lists
+    from sphcourse.solver.effects.eos import ideal_gas
+    from sphcourse.solver.effects.pressure import pressure_force
+    from sphcourse.solver.kernels import get_kernel
+    from sphcourse.solver.neighbours import neighbour_lists
 
     rng = np.random.default_rng(4)
     n = 150
@@ -136,7 +137,7 @@ def test_asymmetric_energy_form_against_numpy_twin():
 
 # --- gravity and planets --------------------------------------------------------------------
 def test_close_encounter_force_is_softened_and_energy_bounded():
-    res = stress.close_encounter()
+    res = hard_cases.close_encounter()
     assert res.measured["min_separation"] < 0.01            # they did pass within 0.01 h
     # a point-mass force at that distance would be thousands of times the softened peak
     assert res.extra["point_mass_acceleration"] > 1000 * res.extra["a_soft"]
@@ -145,14 +146,14 @@ def test_close_encounter_force_is_softened_and_energy_bounded():
 
 
 def test_planet_collision_at_five_times_escape_speed():
-    res = stress.planet_collision()
+    res = hard_cases.planet_collision()
     assert res.meta["v_over_escape"] == 5.0 and res.meta["n"] > 2 * 300
     assert res.t == pytest.approx(5.0 * res.extra["t_contact"])
     assert_sane(res)
 
 
 def test_isolated_planet_for_30_dynamical_times():
-    res = stress.isolated_planet()
+    res = hard_cases.isolated_planet()
     assert res.t == pytest.approx(30.0 * res.meta["t_dyn"])
     assert res.extra["t"][-1] == pytest.approx(30.0)
     assert res.history["E_total"][-1] < 0                     # still bound
@@ -161,7 +162,7 @@ def test_isolated_planet_for_30_dynamical_times():
 
 # --- clean stops and the cache --------------------------------------------------------------
 def test_ten_times_the_cfl_step_stops_with_a_cause():
-    out = stress.clean_stop(10.0)
+    out = hard_cases.clean_stop(10.0)
     err = out["error"]
     assert isinstance(err, SimulationUnstable)
     assert out["dt"] == pytest.approx(10 * out["dt_cfl"])
@@ -171,11 +172,11 @@ def test_ten_times_the_cfl_step_stops_with_a_cause():
 
 def test_cache_returns_the_stored_result(tmp_path, monkeypatch):
     monkeypatch.setenv("SPHCOURSE_CACHE", str(tmp_path))
-    first = stress.cached("double-rarefaction")
+    first = hard_cases.cached("double-rarefaction")
     files = list((tmp_path / "stress").glob("double-rarefaction-*.pkl"))
     assert len(files) == 1
-    again = stress.cached("double-rarefaction")
+    again = hard_cases.cached("double-rarefaction")
     assert again.measured == first.measured
     np.testing.assert_array_equal(again.state["x"], first.state["x"])
     with pytest.raises(ValueError, match="unknown hard case 'sedov'"):
-        stress.cached("sedov")
+        hard_cases.cached("sedov")

@@ -6,7 +6,7 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from sphcourse.student import SolutionMarkupError, strip_solutions
+from sphcourse.course.student import SolutionMarkupError, strip_solutions
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))

@@ -1,11 +1,11 @@
-"""sphcourse.study: Pareto front, cache hits and invalidation, unstable settings."""
+"""sphcourse.course.study: Pareto front, cache hits and invalidation, unstable settings."""
 import json
 
 import numpy as np
 import pytest
 
-from sphcourse import study
-from sphcourse.study import Study, pareto_front, sweep
+from sphcourse.course import study
+from sphcourse.course.study import pareto_front, sweep
 
 TINY = {"n_left": 40, "dt": 0.02, "n_steps": 3}
 

@@ -16,11 +16,11 @@ import pytest
 import yaml
 
 from sphcourse.__main__ import main
-from sphcourse.analysis import body_measures, bound_mass_fraction
+from sphcourse.course.analysis import body_measures, bound_mass_fraction
 from sphcourse.io.swift import (CGS_FACTOR, SWIFT_KERNELS, SwiftExportWarning, check_swift_file,
-                                parse_swift_params, read_swift_snapshot, swift_commands,
-                                swift_h_factor, swift_parameter_file, write_swift_ics)
-from sphcourse.kernels import get_kernel
+                                parse_swift_params, read_swift_snapshot, swift_commands, swift_h_factor,
+                                swift_parameter_file, write_swift_ics)
+from sphcourse.solver.kernels import get_kernel
 from sphcourse.scenes import make_scene
 
 F32 = 2.0 ** -24          # largest relative rounding error of a float32 (round to nearest)
@@ -84,7 +84,7 @@ def test_round_trip_gives_back_the_same_particles(exported):
 
 
 def test_diagnostics_and_renderings_take_the_read_back_particles(exported):
-    from sphcourse.render import column_density
+    from sphcourse.course.render import column_density
 
     scene, ics = exported["scene"], exported["ics"]
     snap = read_swift_snapshot(ics.path, shift=ics.shift)

@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from sphcourse.effects.density import density_and_h
-from sphcourse.engine import Particles, Scene, TimeControl, run
-from sphcourse.kernels import KERNELS, get_kernel
+from sphcourse.solver.effects.density import density_and_h
+from sphcourse.solver.engine import Particles, Scene, TimeControl, run
+from sphcourse.solver.kernels import KERNELS, get_kernel
 
 
 def lattice(n1, dim, jitter=0.0, seed=0):
@@ -72,10 +72,10 @@ def test_variable_h_in_a_run_and_lists_rebuilt():
 
 
 def _effects(x, v, m, h, e, nbrs, kernel, dim):
-    from sphcourse.effects.density import density_sum
-    from sphcourse.effects.eos import ideal_gas
-    from sphcourse.effects.pressure import pressure_force
-    from sphcourse.effects.viscosity import monaghan_viscosity
+    from sphcourse.solver.effects.density import density_sum
+    from sphcourse.solver.effects.eos import ideal_gas
+    from sphcourse.solver.effects.pressure import pressure_force
+    from sphcourse.solver.effects.viscosity import monaghan_viscosity
 
     rho = density_sum(x, m, h, nbrs, kernel, dim)
     p, c = ideal_gas(rho, e, 5 / 3)
@@ -91,9 +91,9 @@ def test_parallel_effects_do_not_depend_on_the_thread_count(uniform_h):
     pairs outside the kernel support are in them and must add nothing."""
     import numba
 
-    from sphcourse._jit import PARALLEL_MIN_N
-    from sphcourse.effects import density, pressure, viscosity
-    from sphcourse.neighbours import neighbour_lists
+    from sphcourse.solver._jit import PARALLEL_MIN_N
+    from sphcourse.solver.effects import density, pressure, viscosity
+    from sphcourse.solver.neighbours import neighbour_lists
 
     x = lattice(15, 3, jitter=0.1, seed=2)
     n = len(x)
@@ -138,8 +138,8 @@ def test_parallel_effects_do_not_depend_on_the_thread_count(uniform_h):
 def test_one_smoothing_length_matches_numpy_twins(kernel, dim):
     """The kernels' fast path for a single h (no division for 1/h_ij) against the numpy twins,
     with two particles on top of each other (r = 0 adds nothing to the forces)."""
-    from sphcourse import naive
-    from sphcourse.neighbours import neighbour_lists
+    from sphcourse.solver import naive
+    from sphcourse.solver.neighbours import neighbour_lists
 
     rng = np.random.default_rng(dim)
     n = 150

@@ -17,7 +17,7 @@ module writes what it needs and reads back what it writes, with h5py directly:
 :func:`read_swift_snapshot`
     A SWIFT snapshot (or initial-conditions file) back into the course's fields, in SI
     units and the course's smoothing-length convention, so that
-    :func:`sphcourse.analysis.body_measures`, :func:`sphcourse.render.column_density`
+    :func:`sphcourse.course.analysis.body_measures`, :func:`sphcourse.course.render.column_density`
     and the plots work on SWIFT output.
 :func:`check_swift_file`
     A validator that reports what would stop SWIFT, or make it fail later with a
@@ -74,6 +74,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sphcourse.constants import G_CGS
+
 __all__ = ["SwiftICs", "SwiftSnapshot", "SwiftProblem", "SwiftExportWarning", "SWIFT_KERNELS",
            "SWIFT_GAMMAS", "swift_h_factor", "material_name", "write_swift_ics",
            "swift_parameter_file", "swift_commands", "read_swift_snapshot", "check_swift_file",
@@ -93,8 +95,6 @@ SWIFT_DEFAULT_GAMMA = 5.0 / 3.0
 
 FLT_MAX = float(np.finfo(np.float32).max)
 FLT_MIN = float(np.finfo(np.float32).tiny)
-#: Newton's constant in cgs as the course uses it (6.674e-11 m^3 kg^-1 s^-2)
-G_CGS = 6.674e-8
 
 CGS_FACTOR = "Conversion factor to CGS (not including cosmological corrections)"
 UNIT_ATTRS = {"mass": "Unit mass in cgs (U_M)", "length": "Unit length in cgs (U_L)",
@@ -200,7 +200,7 @@ def swift_h_factor(kernel="cubic"):
     ``2 / 1.825742 = 1.09545`` for the cubic spline, ``2 / 1.936492`` for Wendland C2,
     ``3 / 2.195775`` for the quintic spline.
     """
-    from ..kernels import get_kernel
+    from sphcourse.solver.kernels import get_kernel
 
     k = get_kernel(kernel)
     if k.name not in SWIFT_KERNELS:
@@ -274,7 +274,7 @@ def _nice_ceil(x):
 # --- the source: a scene, a run result, particles or a dict ----------------------------------
 def _source_fields(source, kernel, gamma):
     """(fields dict, scene or None, kernel name, gamma or None, name)."""
-    from ..engine import Particles, RunResult, Scene
+    from sphcourse.solver.engine import Particles, RunResult, Scene
 
     scene = None
     if isinstance(source, Scene):
@@ -332,9 +332,9 @@ def _source_fields(source, kernel, gamma):
 
 def _density(fields, kernel):
     """Density by summation (Eqn. 2) at the particles' own smoothing lengths."""
-    from ..effects.density import density_sum
-    from ..kernels import get_kernel
-    from ..neighbours import neighbour_lists
+    from sphcourse.solver.effects.density import density_sum
+    from sphcourse.solver.kernels import get_kernel
+    from sphcourse.solver.neighbours import neighbour_lists
 
     k = get_kernel(kernel)
     nbrs = neighbour_lists(fields["x"], fields["h"], k.support)
@@ -449,7 +449,7 @@ def write_swift_ics(source, path, *, material_id=0, units="auto", box_size=None,
     density in ``source`` the ``Density`` written is the summation of Eqn. (2) at the
     given h (SWIFT recomputes density and h before the first step anyway).
     """
-    from ..kernels import get_kernel
+    from sphcourse.solver.kernels import get_kernel
 
     h5py = _h5py()
     path = Path(path)
@@ -659,8 +659,8 @@ def swift_parameter_file(ics, path=None, *, scene=None, t_end=None, n_snapshots=
     if not isinstance(ics, SwiftICs):
         raise TypeError(f"swift_parameter_file takes the SwiftICs that write_swift_ics returned, "
                         f"got {type(ics).__name__}")
-    from ..engine import Scene
-    from ..kernels import get_kernel
+    from sphcourse.solver.engine import Scene
+    from sphcourse.solver.kernels import get_kernel
 
     if scene is not None and not isinstance(scene, Scene):
         raise TypeError(f"scene must be a Scene, got {type(scene).__name__}")
@@ -832,8 +832,8 @@ class SwiftSnapshot(dict):
 
     Keys (those present in the file): ``x``, ``v`` (N, 3), ``m``, ``h``, ``e``, ``rho``,
     ``p``, ``phi`` and ``t`` (s) — the same names as a run's state and snapshots, so
-    :func:`sphcourse.analysis.body_measures`, :func:`sphcourse.analysis.bound_mass_fraction`
-    and :func:`sphcourse.render.column_density` take it as it is.
+    :func:`sphcourse.course.analysis.body_measures`, :func:`sphcourse.course.analysis.bound_mass_fraction`
+    and :func:`sphcourse.course.render.column_density` take it as it is.
 
     Attributes
     ----------

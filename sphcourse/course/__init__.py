@@ -1,0 +1,22 @@
+"""Course tools: what the chapters, the report kit and the instructors use.
+
+:mod:`~sphcourse.course.checks`
+    Explaining the common mistakes in a student's own kernel, gradient, viscosity and
+    density functions.
+:mod:`~sphcourse.course.analysis`
+    Comparing a run with its reference: L1 errors, oscillations, planet measures.
+:mod:`~sphcourse.course.study`
+    Accuracy-against-cost sweeps with a disk cache.
+:mod:`~sphcourse.course.hard_cases`
+    The stress suite: hard runs and the numbers measured on them.
+:mod:`~sphcourse.course.plotting`, :mod:`~sphcourse.course.render`
+    Profiles, column density and slice images, animations.
+:mod:`~sphcourse.course.figures`
+    The report figures of both projects, with their provenance.
+:mod:`~sphcourse.course.student`
+    Student versions of the notebooks (solutions removed).
+
+Imports: every lower package (:mod:`sphcourse.solver`, :mod:`sphcourse.exact`,
+:mod:`sphcourse.io`, :mod:`sphcourse.scenes`); nothing imports this package except
+the command line.
+"""

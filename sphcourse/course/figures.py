@@ -1,0 +1,847 @@
+r"""Print-quality figures and movies of the two projects, for the lab reports.
+
+::
+
+    python -m sphcourse figures project1 OUTDIR [--no-stamp] [--overwrite] [--quick]
+    python -m sphcourse figures project2 OUTDIR [--no-stamp] [--overwrite] [--quick]
+
+Each command runs the course's reference simulations of one project and writes
+into ``OUTDIR``
+
+* every figure twice, ``NAME.pdf`` (vector, for LaTeX) and ``NAME.png`` (300 dpi),
+  with labelled axes (quantity and unit);
+* the movies as ``NAME.mp4`` (H.264) and ``NAME.gif`` (:func:`sphcourse.course.render.save_animation`);
+* ``results.md`` (a Markdown table of the key numbers) and ``manifest.json``, which lists
+  every file with its caption and provenance.
+
+**Provenance.** Each figure carries the scene(s), kernel, particle number N,
+integrator, the sphcourse version and git revision it was made with (``"unknown"``
+outside a git checkout; ``+modified`` when the checkout has uncommitted changes):
+
+* in the PDF's document information (``Subject``: one line, ``Keywords``:
+  ``key=value`` pairs, ``Creator``; the full record as JSON under the extra key
+  ``SphcourseProvenance``);
+* in the PNG's text chunks (``Title``, ``Description``, ``Software``, ``Keywords`` and
+  ``SphcourseProvenance``, the JSON record);
+* in the mp4's ``comment`` tag and the GIF's comment extension;
+* and, unless ``stamp=False`` (``--no-stamp``), as a small grey line under the figure.
+
+The runs are those of the book's chapters: Project 1 runs in about a second;
+Project 2 uses :func:`sphcourse.course.study.cached_run` with the settings of chapters 10
+and 11, so after the book has been built (same ``SPHCOURSE_CACHE``) it reuses their
+runs, and otherwise computes them (about two minutes on two cores). ``quick=True``
+(``--quick``) shortens the Project 2 runs to a fraction of a dynamical time: every
+file is written, as a preview of the layout — not for a report (the provenance and
+the stamp say "quick preview").
+
+The figures are the *reference* results of the course's library. In a report they
+show what a correct code gives; a student's own results belong next to them,
+labelled as such.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import shutil
+import subprocess
+import tempfile
+import time
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["FIGURE_SETS", "FigureSet", "Written", "project1", "project2", "make_figures",
+           "git_revision", "provenance_of", "project2_runs", "project2_cached", "PNG_DPI"]
+
+#: resolution of the PNG files
+PNG_DPI = 300
+#: the PNG/PDF key holding the full provenance record (JSON)
+PROVENANCE_KEY = "SphcourseProvenance"
+
+_ROOT = Path(__file__).resolve().parents[2]
+_RJ = 7.1492e7
+
+
+# --------------------------------------------------------------------------- provenance
+def git_revision(root=None):
+    """The git revision of the course checkout, e.g. ``"00ae0be1f2c3"`` or ``"00ae0be1f2c3+modified"``.
+
+    ``"unknown"`` when the library is not in a git checkout (an installed copy) or git
+    is not available. Read-only: no git lock is taken.
+    """
+    root = Path(root) if root is not None else _ROOT
+    if not (root / ".git").exists():
+        return "unknown"
+    try:
+        rev = subprocess.run(["git", "-C", str(root), "rev-parse", "--short=12", "HEAD"],
+                             capture_output=True, text=True, timeout=10)
+        if rev.returncode != 0 or not rev.stdout.strip():
+            return "unknown"
+        dirty = subprocess.run(["git", "--no-optional-locks", "-C", str(root), "status",
+                                "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=20)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    out = rev.stdout.strip()
+    if dirty.returncode == 0 and dirty.stdout.strip():
+        out += "+modified"
+    return out
+
+
+def _version():
+    from sphcourse import __version__
+
+    return __version__
+
+
+def _run_info(label, scene, settings, summary_scene, t, steps):
+    """One run's part of a provenance record (JSON types only)."""
+    from sphcourse.course.study import _jsonable
+
+    return {"label": label, "scene": scene, "settings": _jsonable(dict(settings)),
+            "kernel": summary_scene["kernel"], "N": int(summary_scene["n_particles"]),
+            "dim": int(summary_scene["dim"]), "integrator": summary_scene["integrator"],
+            "t_final": float(t), "steps": int(steps)}
+
+
+def _info_from_result(label, res, settings):
+    return _run_info(label, res.scene.name, settings, res.scene.describe(), res.t, res.steps)
+
+
+def _info_from_record(label, scene, settings, rec):
+    return _run_info(label, scene, settings, rec.summary["scene"], rec.t, rec.steps)
+
+
+def provenance_of(figure, project, runs, context, extra=None):
+    """The provenance record of one output.
+
+    Parameters
+    ----------
+    figure : str
+        Name of the output (file stem).
+    project : str
+    runs : list of dict
+        :func:`_run_info` records of the runs shown; an empty list for a figure that
+        shows no simulation (e.g. the kernel), whose scene, N and integrator are "n/a".
+    context : dict
+        ``sphcourse_version``, ``git_revision``, ``code_hash``, ``created_utc``, ``quick``.
+    """
+    rec = {"figure": figure, "project": project, "runs": runs, **context}
+    if extra:
+        rec.update(extra)
+    return rec
+
+
+def _kv_pairs(prov):
+    """The provenance as ``key=value`` strings (one run: scene=..., kernel=..., N=..., ...)."""
+    runs = prov["runs"] or [{"scene": prov.get("scene", "n/a"), "kernel": prov.get("kernel", "n/a"),
+                             "N": "n/a", "integrator": "n/a"}]
+    parts = []
+    for r in runs:
+        parts.append(f"scene={r['scene']}; kernel={r['kernel']}; N={r['N']}; integrator={r['integrator']}")
+    tail = f"sphcourse={prov['sphcourse_version']}; git={prov['git_revision']}"
+    if prov.get("quick"):
+        tail += "; quick preview (shortened runs)"
+    return parts, tail
+
+
+def _one_line(prov):
+    parts, tail = _kv_pairs(prov)
+    return " | ".join(parts + [tail])
+
+
+def _stamp_text(prov):
+    """A short human-readable stamp: runs grouped, then the version."""
+    runs = prov["runs"]
+    if runs:
+        groups = {}
+        for r in runs:
+            groups.setdefault((r["kernel"], r["N"], r["integrator"]), []).append(r["scene"])
+        items = []
+        for (kernel, n, integ), scenes in groups.items():
+            names = list(dict.fromkeys(scenes))
+            items.append(f"{', '.join(names)}: {kernel} kernel, N = {n}, {integ}")
+        what = "; ".join(items)
+    else:
+        what = f"{prov.get('kernel', 'n/a')} kernel (no simulation)"
+    text = f"{what} | sphcourse {prov['sphcourse_version']}, git {prov['git_revision']}"
+    if prov.get("quick"):
+        text += " | QUICK PREVIEW, not for a report"
+    return text
+
+
+# --------------------------------------------------------------------------- writing
+@dataclass
+class Written:
+    """One output of a figure set: a figure (PDF + PNG), a movie (mp4 + GIF) or a table."""
+
+    name: str
+    kind: str
+    files: list
+    caption: str
+    provenance: dict = field(default_factory=dict)
+
+
+class _Writer:
+    def __init__(self, outdir, project, stamp, quick):
+        self.outdir = Path(outdir)
+        self.project = project
+        self.stamp = stamp
+        self.quick = quick
+        self.outputs = []
+        self.context = {"sphcourse_version": _version(), "git_revision": git_revision(),
+                        "code_hash": _code_hash(),
+                        "created_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+                        "quick": bool(quick),
+                        "command": f"python -m sphcourse figures {project}"
+                                   + (" --quick" if quick else "")}
+
+    def provenance(self, name, runs, extra=None):
+        return provenance_of(name, self.project, runs, self.context, extra)
+
+    def figure(self, fig, name, caption, runs, kernel=None):
+        """Save ``fig`` as NAME.pdf and NAME.png with the provenance; close it."""
+        import matplotlib.pyplot as plt
+
+        prov = self.provenance(name, runs, {"caption": caption, **({"kernel": kernel} if kernel else {})})
+        line = _one_line(prov)
+        parts, tail = _kv_pairs(prov)
+        blob = json.dumps(prov, sort_keys=True)
+        title = caption.split(". ")[0].rstrip(".")
+        if self.stamp:
+            _add_stamp(fig, _stamp_text(prov))
+        pdf_meta = {"Title": title, "Author": "sphcourse reference run",
+                    "Subject": line, "Keywords": "; ".join(parts + [tail]),
+                    "Creator": f"sphcourse {prov['sphcourse_version']} (git {prov['git_revision']}): "
+                               f"{self.context['command']}",
+                    PROVENANCE_KEY: blob}
+        png_meta = {"Title": title, "Author": "sphcourse reference run", "Description": line,
+                    "Keywords": "; ".join(parts + [tail]),
+                    "Software": f"sphcourse {prov['sphcourse_version']} (git {prov['git_revision']})",
+                    PROVENANCE_KEY: blob}
+        pdf = self.outdir / f"{name}.pdf"
+        png = self.outdir / f"{name}.png"
+        with warnings.catch_warnings():
+            # the extra key is legal PDF, matplotlib only warns that it is not a standard one
+            warnings.filterwarnings("ignore", message="Unknown infodict keyword")
+            fig.savefig(pdf, metadata=pdf_meta, bbox_inches="tight", pad_inches=0.04)
+        fig.savefig(png, dpi=PNG_DPI, metadata=png_meta, bbox_inches="tight", pad_inches=0.04)
+        plt.close(fig)
+        self.outputs.append(Written(name, "figure", [pdf.name, png.name], caption, prov))
+
+    def movie(self, anim, name, caption, runs, fps=10):
+        """Save a matplotlib animation as NAME.mp4 and NAME.gif with the provenance."""
+        from sphcourse.course.render import save_animation
+
+        prov = self.provenance(name, runs, {"caption": caption})
+        if self.stamp:
+            anim._fig.text(0.005, 0.005, _stamp_text(prov), ha="left", va="bottom", fontsize=4.5,
+                           color="0.45")
+        gif, mp4 = save_animation(anim, self.outdir / name, fps=fps)
+        line = _one_line(prov)
+        _tag_mp4(mp4, caption.split(". ")[0], line, json.dumps(prov, sort_keys=True))
+        _tag_gif(gif, line)
+        self.outputs.append(Written(name, "movie", [mp4.name, gif.name], caption, prov))
+
+    def table(self, name, caption, text, runs):
+        path = self.outdir / f"{name}.md"
+        path.write_text(text)
+        self.outputs.append(Written(name, "table", [path.name], caption, self.provenance(name, runs)))
+
+    def manifest(self, results):
+        data = {"project": self.project, **self.context, "stamp": self.stamp,
+                "outputs": [{"name": o.name, "kind": o.kind, "files": o.files, "caption": o.caption,
+                             "provenance": o.provenance} for o in self.outputs],
+                "results": results}
+        (self.outdir / "manifest.json").write_text(json.dumps(data, indent=2) + "\n")
+
+
+def _add_stamp(fig, text):
+    """Write ``text`` in small grey letters just under everything the figure shows."""
+    bbox = fig.get_tightbbox(fig.canvas.get_renderer())          # inches
+    w_in, h_in = fig.get_size_inches()
+    fig.text(bbox.x1 / w_in, (bbox.y0 - 0.03) / h_in, text, ha="right", va="top", fontsize=5.5,
+             color="0.45")
+
+
+def _frame_picks(n_snapshots, n_frames):
+    """Indices of about ``n_frames`` snapshots, evenly spread, first and last included.
+
+    (Each movie frame is drawn four times by :func:`sphcourse.course.render.save_animation`, twice
+    per format: the frame count sets the cost of a movie.)
+    """
+    return [int(k) for k in np.unique(np.linspace(0, n_snapshots - 1, n_frames).round())]
+
+
+def _code_hash():
+    from sphcourse.course.study import code_version
+
+    return code_version()
+
+
+def _tag_mp4(path, title, comment, description):
+    """Write title/comment/description tags into an mp4 (stream copy, no re-encoding)."""
+    import imageio_ffmpeg
+
+    tmp = path.with_name(f".{path.stem}.tagged.mp4")
+    cmd = [imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-y", "-i", str(path), "-map", "0",
+           "-c", "copy", "-metadata", f"title={title}", "-metadata", f"comment={comment}",
+           "-metadata", f"description={description}", "-movflags", "+faststart", str(tmp)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    if proc.returncode != 0 or not tmp.is_file():
+        tmp.unlink(missing_ok=True)
+        raise RuntimeError(f"could not tag {path.name} with its provenance: {proc.stderr.strip()[-500:]}")
+    tmp.replace(path)
+
+
+def _tag_gif(path, comment):
+    """Add a GIF comment extension (0x21 0xFE) with ``comment`` before the first frame."""
+    data = path.read_bytes()
+    if data[:6] not in (b"GIF87a", b"GIF89a"):
+        raise RuntimeError(f"{path.name} is not a GIF file")
+    packed = data[10]
+    start = 13 + (3 * 2 ** ((packed & 7) + 1) if packed & 0x80 else 0)   # after the colour table
+    raw = comment.encode("ascii", "replace")
+    blocks = b"".join(bytes([len(raw[i:i + 255])]) + raw[i:i + 255] for i in range(0, len(raw), 255))
+    path.write_bytes(b"GIF89a" + data[6:start] + b"\x21\xfe" + blocks + b"\x00" + data[start:])
+
+
+# --------------------------------------------------------------------------- project 1
+def _p1_figures(w):
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation
+
+    from sphcourse.course.analysis import l1_errors, oscillation_measure, profiles
+    from sphcourse.solver.engine import run
+    from sphcourse.solver.kernels import get_kernel
+    from sphcourse.course.plotting import plot_profiles
+    from sphcourse.exact.riemann import exact_solution, wave_speeds
+    from sphcourse.scenes import TABLE1_LEFT, TABLE1_RIGHT, make_scene
+
+    def go(label, scene, **settings):
+        res = run(make_scene(scene, **settings))
+        return res, _info_from_result(label, res, settings)
+
+    viscous, i_visc = go("viscosity on", "sod-lab", snapshot_every=2)
+    inviscid, i_invisc = go("Pi = 0", "sod-lab-inviscid", snapshot_every=2)
+    classic, i_classic = go("classic Sod", "sod")
+
+    # -- theory: the kernel
+    cubic = get_kernel("cubic")
+    q = np.linspace(0, 2.5, 501)
+    fig, axes = plt.subplots(1, 2, figsize=(8, 3.2))
+    for dim, ls in zip((1, 2, 3), ("-", "--", ":")):
+        axes[0].plot(q, cubic.W(q, 1.0, dim), ls, label=f"{dim}-D")
+        axes[1].plot(q, cubic.dWdr(q, 1.0, dim), ls, label=f"{dim}-D")
+    axes[0].set(xlabel="$q = r/h$ (dimensionless)", ylabel=r"$h^d\,W$ (dimensionless)",
+                title="cubic spline kernel")
+    axes[1].set(xlabel="$q = r/h$ (dimensionless)",
+                ylabel=r"$h^{d+1}\,\partial W/\partial r$ (dimensionless)", title="its radial derivative")
+    for ax in axes:
+        ax.axvline(2, color="grey", lw=0.8)
+        ax.legend()
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    w.figure(fig, "kernel", "The cubic spline kernel W and its radial derivative in 1, 2 and 3 "
+             "dimensions, in units of h; the support ends at r = 2h.", [], kernel="cubic")
+
+    # -- results: the profiles (the manual's Figure 3)
+    fig = plot_profiles([inviscid], labels=[r"$\Pi_{ij} = 0$"])
+    w.figure(fig, "sod_inviscid", "Table 1 shock tube at t = 0.2 s without artificial viscosity "
+             "(Pi_ij = 0) against the exact solution: density, velocity, pressure and internal "
+             "energy.", [i_invisc])
+    fig = plot_profiles([viscous], labels=["Monaghan viscosity"])
+    w.figure(fig, "sod_viscous", "Table 1 shock tube at t = 0.2 s with Monaghan's artificial "
+             "viscosity (alpha = beta = 1, varphi = 0.1 h) against the exact solution.", [i_visc])
+    fig = plot_profiles([viscous, inviscid], labels=["viscosity on", r"$\Pi_{ij} = 0$"])
+    w.figure(fig, "sod_comparison", "Both runs of Table 1 at t = 0.2 s on one plot, with the exact "
+             "solution (the manual's Figure 3).", [i_visc, i_invisc])
+
+    # -- the oscillations against time
+    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    for name, res in (("$\\Pi_{ij} = 0$", inviscid), ("Monaghan viscosity", viscous)):
+        snaps = res.snapshots[1:]
+        ax.plot([s["t"] for s in snaps], [oscillation_measure(res, snapshot=s) for s in snaps], "o-",
+                ms=3, label=name)
+    ax.set(xlabel="time $t$ (s)", ylabel="oscillation measure OM (dimensionless)",
+           title="spurious variation of the velocity profile, |x| < 0.4 m")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    w.figure(fig, "oscillation_history", "Oscillation measure OM (excess total variation of the "
+             "velocity over the exact solution's) against time, with and without viscosity.",
+             [i_invisc, i_visc])
+
+    # -- the viscosity's two terms (discussion)
+    runs, infos = {}, []
+    for a, b in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (0.5, 0.5), (1.0, 1.0)]:
+        if (a, b) == (0.0, 0.0):
+            res, info = inviscid, i_invisc
+        else:
+            res, info = go(f"alpha = {a}, beta = {b}", "sod-lab", alpha=a, beta=b)
+        runs[(a, b)] = res
+        infos.append(info)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    for (a, b), res in runs.items():
+        prof = profiles(res)
+        axes[0].plot(prof["x"], prof["rho"], ".", ms=2, label=f"α = {a}, β = {b}")
+        axes[1].plot(prof["x"], prof["v"], ".", ms=2, label=f"α = {a}, β = {b}")
+    xs = np.linspace(0.05, 0.4, 701)
+    ex = viscous.scene.exact(xs, viscous.t)
+    axes[0].plot(xs, ex.rho, "k-", lw=1, label="exact")
+    axes[1].plot(xs, ex.u, "k-", lw=1, label="exact")
+    axes[0].set(xlabel="position $x$ (m)", ylabel=r"density $\rho$ (kg m$^{-1}$)", xlim=(0.05, 0.4),
+                ylim=(0.2, 0.6))
+    axes[1].set(xlabel="position $x$ (m)", ylabel=r"velocity $v$ (m s$^{-1}$)", xlim=(0.05, 0.4),
+                ylim=(-0.05, 0.9))
+    axes[1].legend(fontsize=7)
+    fig.suptitle("contact and shock at t = 0.2 s for five viscosity settings")
+    fig.tight_layout()
+    w.figure(fig, "viscosity_settings", "Contact and shock at t = 0.2 s for five settings of the "
+             "viscosity parameters (alpha_Pi, beta_Pi), against the exact solution.", infos)
+
+    # -- the classic Sod states (appendix)
+    fig = plot_profiles([classic], labels=["classic Sod, Eqn. (1)"])
+    w.figure(fig, "sod_classic", "The classic Sod states of the manual's Eqn. (1) "
+             "(rho_R = 0.125, p_R = 0.1) at t = 0.2 s against their own exact solution.", [i_classic])
+
+    # -- the wave diagram (theory)
+    speeds = wave_speeds(TABLE1_LEFT, TABLE1_RIGHT, gamma=1.4)
+    t = np.linspace(0, 0.2, 2)
+    fig, ax = plt.subplots(figsize=(6.4, 4))
+    for nm, s in speeds.items():
+        style = {"contact": "k--", "right_shock": "r-", "left_shock": "r-"}.get(nm, "b-")
+        ax.plot(s * t, t, style, label=f"{nm.replace('_', ' ')}: {s:+.3f} m/s")
+    for s in np.linspace(speeds["left_head"], speeds["left_tail"], 6)[1:-1]:
+        ax.plot(s * t, t, "b-", lw=0.4)
+    ax.set(xlabel="position $x$ (m)", ylabel="time $t$ (s)", xlim=(-0.4, 0.4), ylim=(0, 0.2),
+           title="wave diagram of the Table 1 problem (exact solution)")
+    ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    w.figure(fig, "wave_diagram", "Wave diagram of the Table 1 Riemann problem: rarefaction fan, "
+             "contact and shock paths of the exact solution.", [],
+             kernel="n/a (exact solution only)")
+
+    # -- the movie
+    xs = np.linspace(-0.6, 0.6, 1201)
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
+    dots_v = [ax.plot([], [], ".", ms=3, label="SPH, viscosity on")[0] for ax in axes]
+    dots_i = [ax.plot([], [], ".", ms=2, alpha=0.6, label=r"SPH, $\Pi_{ij} = 0$")[0] for ax in axes]
+    lines = [ax.plot([], [], "k-", lw=1, label="exact")[0] for ax in axes]
+    axes[0].set(xlim=(-0.6, 0.6), ylim=(0, 1.15), xlabel="position $x$ (m)",
+                ylabel=r"density $\rho$ (kg m$^{-1}$)")
+    axes[1].set(xlim=(-0.6, 0.6), ylim=(-0.2, 1.0), xlabel="position $x$ (m)",
+                ylabel=r"velocity $v$ (m s$^{-1}$)")
+    axes[0].legend(loc="upper right", fontsize=7)
+    title = fig.suptitle("")
+    fig.tight_layout()
+
+    def frame(k):
+        sv, si = viscous.snapshots[k], inviscid.snapshots[k]
+        pv, pi = profiles(viscous, snapshot=sv), profiles(inviscid, snapshot=si)
+        ex = exact_solution(xs, max(sv["t"], 1e-12), left=TABLE1_LEFT, right=TABLE1_RIGHT)
+        for dv, di, line, f, qq in zip(dots_v, dots_i, lines, ("rho", "v"), (ex.rho, ex.u)):
+            dv.set_data(pv["x"], pv[f])
+            di.set_data(pi["x"], pi[f])
+            line.set_data(xs, qq)
+        title.set_text(f"Table 1 shock tube, t = {sv['t']:.3f} s")
+        return dots_v + dots_i + lines
+
+    anim = FuncAnimation(fig, frame, frames=_frame_picks(len(viscous.snapshots), 14), blit=False)
+    w.movie(anim, "shock_tube", "The Table 1 shock tube from t = 0 to 0.2 s, with and without "
+            "viscosity, against the exact solution (density and velocity).", [i_visc, i_invisc],
+            fps=7)
+
+    # -- the numbers
+    rows = []
+    for label, res in (("sod-lab (viscosity on)", viscous), ("sod-lab-inviscid (Pi = 0)", inviscid),
+                       ("sod (classic states, Eqn. 1)", classic)):
+        err = l1_errors(res)
+        rows.append({"run": label, **{f"L1_{k}": err[k] for k in ("rho", "v", "p", "e")},
+                     "OM": oscillation_measure(res), "energy_drift": res.energy_drift(),
+                     "steps": res.steps, "t": res.t})
+    text = ["| run | L1(ρ) (kg m⁻¹) | L1(v) (m s⁻¹) | L1(p) (Pa) | L1(e) (J kg⁻¹) | OM | energy drift |",
+            "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        text.append(f"| {r['run']} | {r['L1_rho']:.4f} | {r['L1_v']:.4f} | {r['L1_p']:.4f} | "
+                    f"{r['L1_e']:.4f} | {r['OM']:.2f} | {r['energy_drift']:.1e} |")
+    w.table("results", "L1 errors against the exact solution (|x| < 0.4 m, t = 0.2 s), oscillation "
+            "measure and relative energy drift of the reference runs.", "\n".join(text) + "\n",
+            [i_visc, i_invisc, i_classic])
+    return {"runs": rows}
+
+
+# --------------------------------------------------------------------------- project 2
+#: the runs of chapters 10 and 11, with the same settings (so the book build's cache serves them)
+_F6 = ("x", "v", "h", "rho", "e", "phi")
+
+
+def _p2_specs():
+    from sphcourse.constants import DAY
+
+    return {
+        "relax": ("planet-relax", {"stop_after": 3.0}, 4, ("x", "v", "h", "rho", "e")),
+        "free": ("planet-evolve", {"t_end": 8.0}, 4, ("x", "v", "h", "rho", "e")),
+        "head_on": ("collision", {"impact_parameter": 0.0}, 4, _F6),
+        "glancing": ("collision", {"impact_parameter": 0.5, "spin_period": 0.41 * DAY}, 4, _F6),
+    }
+
+
+#: what --quick changes: a fraction of a dynamical time (or of the time to contact)
+_QUICK = {"relax": {"t_end": 0.6, "stop_after": 0.6}, "free": {"t_end": 0.6},
+          "head_on": {"t_end": 0.25}, "glancing": {"t_end": 0.25}}
+
+_LABELS = {"relax": "relaxation with damping", "free": "planet left alone",
+           "head_on": "head-on collision", "glancing": "glancing collision of spinning planets"}
+
+
+def project2_runs(quick=False, progress=False):
+    """The four Project 2 runs (``cached_run`` records) and their provenance records."""
+    from sphcourse.course.study import cached_run
+
+    recs, infos = {}, {}
+    for key, (scene, settings, every, fields) in _p2_specs().items():
+        settings = {**settings, **(_QUICK[key] if quick else {})}
+        rec = cached_run(scene, settings, snapshot_every=every, fields=fields, progress=progress)
+        recs[key] = rec
+        infos[key] = _info_from_record(_LABELS[key], scene, settings, rec)
+    return recs, infos
+
+
+def project2_cached(quick=False):
+    """Whether all four Project 2 runs are in the ``cached_run`` disk cache (no run is made).
+
+    Mirrors the key of :func:`sphcourse.course.study.cached_run`; if that changes, this says
+    False and the runs are simply made again.
+    """
+    import hashlib
+
+    from sphcourse.course.study import _cache_dir, _machine, _settings_key, code_version
+
+    version = code_version()
+    for key, (scene, settings, every, fields) in _p2_specs().items():
+        settings = {**settings, **(_QUICK[key] if quick else {})}
+        digest = hashlib.sha256(json.dumps(
+            {"kind": "run", "scene": scene, "settings": _settings_key(settings), "every": every,
+             "fields": list(fields), "code": version, "machine": _machine()},
+            sort_keys=True, default=str).encode()).hexdigest()[:24]
+        if not (_cache_dir() / f"run-{digest}.npz").is_file():
+            return False
+    return True
+
+
+def _p2_figures(w, progress=False):
+    import matplotlib.pyplot as plt
+
+    from sphcourse.course import render
+    from sphcourse.course.analysis import body_history, body_measures, bound_mass_fraction
+    from sphcourse.constants import JUPITER_RADIUS as RJ
+    from sphcourse.exact.polytrope import polytrope_n1
+    from sphcourse.io.planet_file import read_planet
+    from sphcourse.course.plotting import plot_collision_geometry
+    from sphcourse.scenes import data_file
+
+    recs, infos = project2_runs(w.quick, progress)
+    relax, free, head_on, glancing = (recs[k] for k in ("relax", "free", "head_on", "glancing"))
+    t_dyn = free.meta["t_dyn"]
+    planet = read_planet(data_file("Planet1035.dat"))
+
+    # -- the relaxed planet's density profile
+    st = relax.state
+    r0 = np.linalg.norm(planet.x - (planet.m[:, None] * planet.x).sum(0) / planet.m.sum(), axis=1)
+    rs = np.linalg.norm(st["x"] - body_measures(st)["com"], axis=1)
+    rr = np.linspace(0, RJ, 300)
+    rho_true = polytrope_n1(rr)[0]
+    fig, ax = plt.subplots(figsize=(6.4, 4))
+    ax.plot(r0 / RJ, planet.rho, ".", ms=2, color="0.65", label="initial (Planet1035.dat)")
+    ax.plot(rs / RJ, st["rho"], ".", ms=2, label="relaxed")
+    ax.plot(rr / RJ, rho_true, "k-", lw=1, label=r"$n = 1$ polytrope")
+    ax.set(xlabel=r"radius $r$ ($R_J$ = 71 492 km)", ylabel=r"density $\rho$ (kg m$^{-3}$)",
+           title="Jupiter-like planet before and after relaxation")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    w.figure(fig, "planet_profile", "Density against radius of the 1035-particle planet as read "
+             "from the Planet file and after relaxation with damping, with the n = 1 polytrope.",
+             [infos["relax"]])
+
+    # -- relaxation against time
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    for rec, label in ((free, "left alone"), (relax, "with damping")):
+        bh = body_history(rec.snapshots, rec.state["m"])
+        h = rec.history
+        axes[0].plot(bh["t"] / t_dyn, bh["r90"] / bh["r90"][0], label=label)
+        axes[1].plot(bh["t"] / t_dyn, bh["rho_core"], label=label)
+        axes[2].semilogy(h["t"][1:] / t_dyn, h["E_kinetic"][1:] / np.abs(h["E_potential"][1:]),
+                         label=label)
+    axes[2].axhline(1e-4, color="k", lw=0.8, ls="--", label="stopping rule $10^{-4}$")
+    axes[0].set(xlabel=r"time $t/t_\mathrm{dyn}$ (dimensionless)",
+                ylabel=r"$r_{90}(t)/r_{90}(0)$ (dimensionless)", title="radius holding 90 % of the mass")
+    axes[1].set(xlabel=r"time $t/t_\mathrm{dyn}$ (dimensionless)", ylabel=r"core density (kg m$^{-3}$)",
+                title="mean density of the inner 4 % of the mass")
+    axes[2].set(xlabel=r"time $t/t_\mathrm{dyn}$ (dimensionless)",
+                ylabel=r"$E_\mathrm{kin}/|E_\mathrm{pot}|$ (dimensionless)", title="kinetic / binding energy")
+    for ax in axes:
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    w.figure(fig, "planet_relaxation", f"The planet left alone rings; with damping it settles. "
+             f"Radius, core density and kinetic/binding energy against time "
+             f"(t_dyn = {t_dyn:.0f} s).", [infos["free"], infos["relax"]])
+
+    # -- the relaxed planet rendered (the manual's Figure 8 style)
+    ext = (-1.4 * RJ, 1.4 * RJ, -1.4 * RJ, 1.4 * RJ)
+    fig, axes = plt.subplots(1, 2, figsize=(9.5, 4))
+    render.render_pair(st["x"], st["m"], st["h"], extent=ext, resolution=200, length_unit=RJ,
+                       length_label="$R_J$", axes=axes)
+    fig.tight_layout()
+    w.figure(fig, "planet_rendering", "The relaxed planet: column density along z and the density "
+             "on the mid-plane z = 0.", [infos["relax"]])
+
+    # -- the impact geometry
+    M, R, v_rel = head_on.meta["M"], head_on.meta["R"], head_on.meta["v_rel"]
+    fig, axes = plt.subplots(1, 2, figsize=(9, 4))
+    for ax, rec in zip(axes, (head_on, glancing)):
+        plot_collision_geometry(M, R, rec.meta["v_rel"], rec.meta["impact_parameter"], ax=ax)
+    fig.tight_layout()
+    w.figure(fig, "collision_geometry", f"Set-up of the two collisions: the planets at the start "
+             f"(filled), at contact (dashed) and the point-mass paths, v_rel = {v_rel / 1e3:.1f} km/s "
+             f"(the mutual escape speed).", [infos["head_on"], infos["glancing"]])
+
+    # -- collision frames
+    big = (-2.6 * RJ, 2.6 * RJ, -2.6 * RJ, 2.6 * RJ)
+
+    def frames(rec, k=4, title=""):
+        picks = np.linspace(0, len(rec.snapshots) - 1, k).round().astype(int)
+        fig, axes = plt.subplots(1, k, figsize=(4 * k, 3.6))
+        m = rec.state["m"]
+        top = None
+        for ax, i in zip(axes, picks):
+            s = rec.snapshots[i]
+            img = render.column_density(s["x"], m, s["h"], extent=big, resolution=200)
+            top = top or float(img.data.max())
+            render.plot_image(img, ax, RJ, "$R_J$", vmin=top * 1e-3, vmax=top,
+                              colorbar=(ax is axes[-1]), title=f"t = {s['t'] / 3600:.2f} h")
+        fig.suptitle(title)
+        fig.tight_layout()
+        return fig
+
+    w.figure(frames(head_on, title="head-on collision at the escape speed: column density along z"),
+             "collision_head_on", "Head-on collision of two relaxed planets at the mutual escape "
+             "speed: column density along z at four times.", [infos["head_on"]])
+    w.figure(frames(glancing, title="glancing collision (b = 0.5) of spinning planets: column density along z"),
+             "collision_glancing", "Glancing collision (impact parameter 0.5 (R1 + R2)) of planets "
+             "spinning with Jupiter's period: column density along z at four times.",
+             [infos["glancing"]])
+
+    # -- conservation
+    def conservation(rec, label, axes):
+        h = rec.history
+        t = h["t"] / 3600
+        scale = 0.5 * rec.state["m"].sum() * rec.meta["v_rel"]
+        for key, name in (("E_kinetic", "kinetic"), ("E_internal", "thermal"),
+                          ("E_potential", "gravitational"), ("E_total", "total")):
+            axes[0].plot(t, h[key], label=name, lw=2 if key == "E_total" else 1)
+        axes[1].plot(t, np.linalg.norm(h["momentum"] - h["momentum"][0], axis=1) / scale)
+        dL = h["angular_momentum"][:, 2] - h["angular_momentum"][0, 2]
+        axes[2].plot(t, dL / (scale * rec.meta["R"]))
+        axes[0].set(xlabel="time $t$ (h)", ylabel="energy (J)", title=f"{label}: energies")
+        axes[1].set(xlabel="time $t$ (h)", ylabel=r"$|\mathbf{p}(t) - \mathbf{p}(0)| / (M v / 2)$ (dimensionless)",
+                    title="linear momentum")
+        axes[1].set_yscale("symlog", linthresh=1e-16)
+        axes[2].set(xlabel="time $t$ (h)", ylabel=r"$[L_z(t) - L_z(0)] / (M v R / 2)$ (dimensionless)",
+                    title="angular momentum")
+        axes[0].legend(fontsize=8)
+        for ax in axes:
+            ax.grid(alpha=0.3)
+
+    fig, axes = plt.subplots(2, 3, figsize=(14, 7))
+    conservation(head_on, "head-on", axes[0])
+    conservation(glancing, "glancing", axes[1])
+    fig.tight_layout()
+    w.figure(fig, "collision_conservation", "Energies, change of linear momentum and change of "
+             "angular momentum against time for both collisions.", [infos["head_on"], infos["glancing"]])
+
+    # -- the end state of the glancing collision
+    s = glancing.state
+    wide = (-3.5 * RJ, 3.5 * RJ, -3.5 * RJ, 3.5 * RJ)
+    fig, axes = plt.subplots(1, 2, figsize=(9.5, 4))
+    render.render_pair(s["x"], s["m"], s["h"], extent=wide, resolution=200, length_unit=RJ,
+                       length_label="$R_J$", axes=axes,
+                       title=f"glancing collision at t = {glancing.t / 3600:.2f} h")
+    fig.tight_layout()
+    w.figure(fig, "collision_final", "End of the glancing collision: column density along z and "
+             "the density on the mid-plane.", [infos["glancing"]])
+
+    # -- movies
+    def picks(rec, n):
+        return [rec.snapshots[k] for k in _frame_picks(len(rec.snapshots), n)]
+
+    anim = render.animate_snapshots(picks(glancing, 15), glancing.state["m"], extent=wide,
+                                    resolution=140, length_unit=RJ, length_label="$R_J$", time_unit=3600,
+                                    time_label="h", title="b = 0.5, spinning")
+    w.movie(anim, "collision_glancing_movie", "Movie of the glancing collision of spinning planets "
+            "(column density along z).", [infos["glancing"]], fps=5)
+    anim = render.animate_snapshots(picks(head_on, 15), head_on.state["m"], extent=big,
+                                    resolution=140, length_unit=RJ, length_label="$R_J$", time_unit=3600,
+                                    time_label="h", title="head-on")
+    w.movie(anim, "collision_head_on_movie", "Movie of the head-on collision (column density along z).",
+            [infos["head_on"]], fps=5)
+    anim = render.animate_snapshots(picks(relax, 10), relax.state["m"], kind="slice", extent=ext,
+                                    resolution=120, length_unit=RJ, length_label="$R_J$",
+                                    time_unit=t_dyn, time_label=r"$t_\mathrm{dyn}$", title="relaxation")
+    w.movie(anim, "planet_relaxation_movie", "Movie of the planet's relaxation with damping "
+            "(density on the mid-plane).", [infos["relax"]], fps=4)
+
+    # -- the numbers
+    rows = []
+    for label, rec in (("head-on", head_on), ("glancing, spinning", glancing)):
+        h = rec.history
+        scale = 0.5 * rec.state["m"].sum() * rec.meta["v_rel"]
+        L = h["angular_momentum"]
+        rows.append({"run": label, "steps": rec.steps, "t_end_h": rec.t / 3600,
+                     "momentum_change": float(np.max(np.linalg.norm(h["momentum"] - h["momentum"][0], axis=1)) / scale),
+                     "energy_drift": rec.energy_drift(),
+                     "Lz_change": float(np.max(np.abs(L[:, 2] - L[0, 2])) / (scale * rec.meta["R"])),
+                     "bound_mass_fraction": bound_mass_fraction(rec.state)})
+    bf, br = body_history(free.snapshots, free.state["m"]), body_history(relax.snapshots, relax.state["m"])
+    planet_rows = {"t_dyn_s": t_dyn, "relax_steps": relax.steps, "relax_stopped_by": relax.summary["stopped_by"],
+                   "relax_t_over_t_dyn": relax.t / t_dyn,
+                   "free_r90_min": float(bf["r90"].min() / bf["r90"][0]),
+                   "free_r90_max": float(bf["r90"].max() / bf["r90"][0]),
+                   "relaxed_r90_ratio": float(br["r90"][-1] / br["r90"][0]),
+                   "relaxed_core_density_ratio": float(br["rho_core"][-1] / br["rho_core"][0])}
+    text = ["| run | steps | t_end (h) | max \\|Δp\\| / (M v/2) | energy drift | max \\|ΔL_z\\| / (M v R/2) | bound mass fraction |",
+            "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        text.append(f"| {r['run']} | {r['steps']} | {r['t_end_h']:.2f} | {r['momentum_change']:.1e} | "
+                    f"{r['energy_drift']:.1e} | {r['Lz_change']:.1e} | {r['bound_mass_fraction']:.3f} |")
+    text += ["", "| planet | value |", "|---|---|",
+             f"| dynamical time t_dyn | {t_dyn:.0f} s |",
+             f"| relaxation | {relax.steps} steps, stopped at t = {relax.t / t_dyn:.2f} t_dyn "
+             f"({relax.summary['stopped_by'].replace('|', '&#124;')}) |",
+             f"| left alone: r90 / r90(0) | between {planet_rows['free_r90_min']:.3f} and "
+             f"{planet_rows['free_r90_max']:.3f} |",
+             f"| relaxed: r90 / r90(0), core density ratio | {planet_rows['relaxed_r90_ratio']:.3f}, "
+             f"{planet_rows['relaxed_core_density_ratio']:.3f} |"]
+    w.table("results", "Conservation and bound mass of the two collisions; the planet's relaxation.",
+            "\n".join(text) + "\n", list(infos.values()))
+    return {"collisions": rows, "planet": planet_rows}
+
+
+# --------------------------------------------------------------------------- registry and entry points
+@dataclass(frozen=True)
+class FigureSet:
+    """A project's figures: the function that makes them and what it writes."""
+
+    name: str
+    description: str
+    make: object
+    figures: tuple
+    movies: tuple
+    tables: tuple = ("results",)
+
+    def files(self):
+        """Every file the set writes (file names inside OUTDIR)."""
+        out = [f"{n}.{ext}" for n in self.figures for ext in ("pdf", "png")]
+        out += [f"{n}.{ext}" for n in self.movies for ext in ("mp4", "gif")]
+        out += [f"{n}.md" for n in self.tables]
+        return sorted(out + ["manifest.json"])
+
+
+FIGURE_SETS = {
+    "project1": FigureSet(
+        "project1", "Project 1, the Sod shock tube (chapters 4-8)", _p1_figures,
+        figures=("kernel", "sod_inviscid", "sod_viscous", "sod_comparison", "oscillation_history",
+                 "viscosity_settings", "sod_classic", "wave_diagram"),
+        movies=("shock_tube",)),
+    "project2": FigureSet(
+        "project2", "Project 2, planetary collisions (chapters 9-11)", _p2_figures,
+        figures=("planet_profile", "planet_relaxation", "planet_rendering", "collision_geometry",
+                 "collision_head_on", "collision_glancing", "collision_conservation", "collision_final"),
+        movies=("collision_glancing_movie", "collision_head_on_movie", "planet_relaxation_movie")),
+}
+
+
+def make_figures(project, outdir, stamp=True, overwrite=False, quick=False, progress=False):
+    """Write the figures, movies, ``results.md`` and ``manifest.json`` of ``project`` into ``outdir``.
+
+    Parameters
+    ----------
+    project : {"project1", "project2"}
+    outdir : path
+        Created if needed. A folder that already holds files is refused unless
+        ``overwrite``; then the files of this set are replaced and any other file
+        (e.g. your report) is left alone.
+    stamp : bool
+        Draw the one-line provenance under each figure (and in a corner of each movie).
+    quick : bool
+        Project 2: shortened runs, a preview of the layout (marked as such). Project 1's
+        runs are short anyway and always complete.
+    progress : bool
+        Progress bars for the Project 2 runs that are not cached.
+
+    Returns
+    -------
+    list of Path
+        The files written, ``manifest.json`` last.
+
+    Raises
+    ------
+    ValueError
+        Unknown project.
+    FileExistsError
+        ``outdir`` holds files and ``overwrite`` is False.
+    """
+    if project not in FIGURE_SETS:
+        raise ValueError(f"unknown figure set {project!r}; known: {', '.join(sorted(FIGURE_SETS))}")
+    fs = FIGURE_SETS[project]
+    quick = bool(quick) and project == "project2"      # Project 1's runs are always complete
+    outdir = Path(outdir)
+    if outdir.exists() and not outdir.is_dir():
+        raise FileExistsError(f"{outdir} exists and is not a folder")
+    if outdir.is_dir() and any(outdir.iterdir()) and not overwrite:
+        raise FileExistsError(f"output folder {outdir} already holds files; choose another or pass --overwrite")
+    outdir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.", dir=outdir.parent))
+    try:
+        w = _Writer(tmp, project, stamp, quick)
+        if project == "project2":
+            results = fs.make(w, progress=progress)
+        else:
+            results = fs.make(w)
+        w.manifest(results)
+        written = sorted(p.name for p in tmp.iterdir())
+        if written != fs.files():
+            raise RuntimeError(f"figure set {project} wrote {written}, expected {fs.files()}")
+        outdir.mkdir(parents=True, exist_ok=True)
+        out = []
+        for name in written:
+            if name != "manifest.json":
+                (tmp / name).replace(outdir / name)
+                out.append(outdir / name)
+        (tmp / "manifest.json").replace(outdir / "manifest.json")
+        out.append(outdir / "manifest.json")
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return out
+
+
+def project1(outdir, stamp=True, overwrite=False):
+    """Project 1's figures (Sod shock tube) into ``outdir``; see :func:`make_figures`."""
+    return make_figures("project1", outdir, stamp=stamp, overwrite=overwrite)
+
+
+def project2(outdir, stamp=True, overwrite=False, quick=False, progress=False):
+    """Project 2's figures (planets and collisions) into ``outdir``; see :func:`make_figures`."""
+    return make_figures("project2", outdir, stamp=stamp, overwrite=overwrite, quick=quick,
+                        progress=progress)
+
+
+def timed(project, outdir, **kw):
+    """:func:`make_figures` and its wall time in seconds."""
+    t0 = time.perf_counter()
+    files = make_figures(project, outdir, **kw)
+    return files, time.perf_counter() - t0

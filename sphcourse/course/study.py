@@ -1,0 +1,422 @@
+"""What accuracy costs in time: run a scene over a grid of settings, measure error and wall time.
+
+:func:`sweep` runs a built-in scene for every combination of settings, records
+the error (L1 against the exact solution where one exists, the relative
+energy drift otherwise) and the wall time — the median of several repeats
+after a warm-up run, so that numba's compilation is reported separately — and
+returns a :class:`Study` table that plots error against time with the Pareto
+front marked and answers "what is the cheapest setting that reaches error X".
+
+Results are cached on disk (``$SPHCOURSE_CACHE`` or ``~/.cache/sphcourse``),
+keyed by the scene, the settings, the number of repeats, this machine and a
+hash of the library's source code, so a notebook rerun is cheap and any change
+of the code or the settings invalidates the entry.
+"""
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import os
+import platform
+import statistics
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from sphcourse.course.analysis import l1_errors
+from sphcourse.scenes.initial_conditions import plummer_sphere
+from sphcourse.solver.engine import SimulationUnstable, run
+from sphcourse.scenes import make_scene
+
+__all__ = ["sweep", "Study", "code_version", "pareto_front", "gravity_tradeoff",
+           "cached_run", "RunRecord"]
+
+_PACKAGE = Path(__file__).resolve().parent.parent
+
+
+def code_version():
+    """SHA-256 of every source file of the library (changes whenever the code does)."""
+    h = hashlib.sha256()
+    for path in sorted(_PACKAGE.rglob("*.py")):
+        h.update(str(path.relative_to(_PACKAGE)).encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _cache_dir():
+    return Path(os.environ.get("SPHCOURSE_CACHE", Path.home() / ".cache" / "sphcourse")) / "study"
+
+
+def _machine():
+    return {"node": platform.node(), "machine": platform.machine(), "cpus": os.cpu_count(),
+            "python": platform.python_version()}
+
+
+def pareto_front(times, errors):
+    """Indices of the points not beaten in both time and error, sorted by time."""
+    order = np.lexsort((np.asarray(errors), np.asarray(times)))
+    front, best = [], np.inf
+    for k in order:
+        if errors[k] < best:
+            front.append(int(k))
+            best = errors[k]
+    return front
+
+
+@dataclass
+class Study:
+    """The table of a sweep: one row per setting."""
+
+    scene: str
+    metric: str
+    rows: list = field(default_factory=list)
+
+    @property
+    def stable(self):
+        """Rows of runs that finished (an unstable run has error and time NaN)."""
+        return [r for r in self.rows if "unstable" not in r]
+
+    @property
+    def times(self):
+        return np.array([r["wall_time"] for r in self.stable])
+
+    @property
+    def errors(self):
+        return np.array([r["error"] for r in self.stable])
+
+    def pareto(self):
+        """Rows on the Pareto front (no other row is both faster and more accurate)."""
+        return [self.stable[k] for k in pareto_front(self.times, self.errors)]
+
+    def cheapest(self, target):
+        """The fastest row whose error is <= ``target``, or None."""
+        ok = [r for r in self.stable if r["error"] <= target]
+        return min(ok, key=lambda r: r["wall_time"]) if ok else None
+
+    def label(self, row):
+        return ", ".join(f"{k}={v}" for k, v in row["settings"].items())
+
+    def to_markdown(self, columns=None):
+        keys = columns or list(self.rows[0]["settings"]) if self.rows else []
+        head = "| " + " | ".join(keys + [self.metric, "wall time (s)", "compile (s)", "steps"]) + " |"
+        sep = "|" + "---|" * (len(keys) + 4)
+        lines = [head, sep]
+        for r in self.rows:
+            vals = ([f"{r['error']:.4g}", f"{r['wall_time']:.4f}", f"{r['compile_time']:.2f}",
+                     str(r["steps"])] if "unstable" not in r
+                    else ["unstable", "-", "-", f"stopped at step {r['steps']}"])
+            lines.append("| " + " | ".join([str(r["settings"].get(k, "")) for k in keys] + vals) + " |")
+        return "\n".join(lines)
+
+    def plot(self, ax=None, label=None, annotate=False, **style):
+        """Error against wall time (log-log), Pareto front as a line."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(6.4, 4.2))
+        t, e = self.times, self.errors
+        style = {"marker": "o", "linestyle": "none", **style}
+        pts = ax.loglog(t, e, label=label, **style)[0]
+        front = pareto_front(t, e)
+        ax.loglog(t[front], e[front], "-", color=pts.get_color(), lw=1, alpha=0.7)
+        if annotate:
+            for r in self.stable:
+                ax.annotate(self.label(r), (r["wall_time"], r["error"]), fontsize=7,
+                            xytext=(3, 3), textcoords="offset points")
+        ax.set_xlabel("wall time per run (s), median of repeats")
+        ax.set_ylabel(self.metric)
+        return ax
+
+
+def _error(result, metric):
+    if metric.startswith("L1("):
+        errs = l1_errors(result)
+        if errs is None:
+            raise ValueError(f"scene {result.scene.name!r} has no exact solution for {metric}")
+        return errs[metric[3:-1]]
+    if metric == "|energy drift|":
+        return abs(result.energy_drift())
+    raise ValueError(f"unknown metric {metric!r}; use 'L1(rho)', 'L1(v)', 'L1(p)', 'L1(e)' "
+                     "or '|energy drift|'")
+
+
+def _measure(scene_name, settings, metric, repeats):
+    t0 = time.perf_counter()
+    try:
+        first = run(make_scene(scene_name, **settings))
+    except SimulationUnstable as exc:
+        return {"settings": settings, "error": float("nan"), "wall_time": float("nan"),
+                "wall_times": [], "compile_time": 0.0, "first_run_time": time.perf_counter() - t0,
+                "steps": exc.step, "particle_steps_per_s": float("nan"), "timings": {},
+                "energy_drift": float("nan"), "unstable": str(exc)}
+    first_time = time.perf_counter() - t0
+    times = []
+    for _ in range(repeats):
+        res = run(make_scene(scene_name, **settings))
+        times.append(res.wall_time)
+    wall = statistics.median(times)
+    return {
+        "settings": settings,
+        "error": float(_error(res, metric)),
+        "wall_time": wall,
+        "wall_times": times,
+        "compile_time": max(first.wall_time - wall, 0.0),
+        "first_run_time": first_time,
+        "steps": res.steps,
+        "particle_steps_per_s": res.scene.particles.n * res.steps / wall,
+        "timings": res.timings,
+        "energy_drift": res.energy_drift(),
+    }
+
+
+def sweep(scene, grid=None, settings=None, base=None, metric="L1(rho)", repeats=3,
+          cache=True, progress=True):
+    """Run ``scene`` for every setting and return a :class:`Study`.
+
+    Parameters
+    ----------
+    scene : str
+        Built-in scene name (see ``python -m sphcourse list``).
+    grid : dict, optional
+        Parameter name -> list of values; every combination is run.
+    settings : list of dict, optional
+        Explicit settings instead of (or in addition to) the grid.
+    base : dict, optional
+        Parameters shared by all settings.
+    metric : str
+        ``"L1(rho)"``, ``"L1(v)"``, ``"L1(p)"``, ``"L1(e)"`` or ``"|energy drift|"``.
+    repeats : int
+        Timed runs per setting after the warm-up run; the median is reported.
+    cache : bool
+        Reuse and store results on disk.
+    progress : bool
+        Show a tqdm progress bar.
+    """
+    combos = []
+    if grid:
+        keys = list(grid)
+        combos += [dict(zip(keys, vals)) for vals in itertools.product(*(grid[k] for k in keys))]
+    combos += list(settings or [])
+    if not combos:
+        raise ValueError("sweep needs a grid or a list of settings")
+    if not (isinstance(repeats, int) and repeats >= 1):
+        raise ValueError(f"repeats must be a positive integer, got {repeats!r}")
+    base = dict(base or {})
+    version = code_version()
+    study = Study(scene=scene, metric=metric)
+    iterator = combos
+    if progress:
+        from tqdm.auto import tqdm
+
+        iterator = tqdm(combos, desc=f"{scene} sweep", leave=False)
+    for combo in iterator:
+        full = {**base, **combo}
+        key = hashlib.sha256(json.dumps(
+            {"scene": scene, "settings": full, "metric": metric, "repeats": repeats,
+             "code": version, "machine": _machine()}, sort_keys=True, default=str).encode()).hexdigest()[:24]
+        path = _cache_dir() / f"{key}.json"
+        row = None
+        if cache and path.exists():
+            try:
+                row = json.loads(path.read_text())
+            except (OSError, ValueError):
+                row = None
+        if row is None:
+            row = _measure(scene, full, metric, repeats)
+            if cache:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                tmp = path.with_suffix(".tmp")
+                tmp.write_text(json.dumps(row, default=float))
+                tmp.replace(path)
+        row["settings"] = combo
+        study.rows.append(row)
+    return study
+
+
+
+
+def gravity_tradeoff(n=5000, thetas=(0.2, 0.3, 0.5, 0.7, 0.9), seed=0, softening=0.01, repeats=3):
+    """Force error against wall time for the direct sum and the tree at several opening angles.
+
+    A Plummer sphere of ``n`` equal masses (G = 1, total mass 1); the error is the
+    median relative difference of the acceleration from the direct sum's. Times are
+    medians of ``repeats`` after a warm-up call.
+
+    Returns
+    -------
+    list of dict
+        One row per method/theta: ``method``, ``theta``, ``wall_time``, ``median_error``,
+        ``p99_error``.
+    """
+    from sphcourse.solver.gravity import gravity
+
+    x = plummer_sphere(n, seed)
+    m = np.full(n, 1.0 / n)
+    h = np.full(n, softening)
+
+    def timed(**kw):
+        gravity(x[:64], m[:64], h[:64], G=1.0, potential=False, **kw)
+        times = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            acc, _ = gravity(x, m, h, G=1.0, potential=False, **kw)
+            times.append(time.perf_counter() - t0)
+        return acc, statistics.median(times)
+
+    ref, t_ref = timed(method="brute")
+    rows = [{"method": "brute", "theta": None, "wall_time": t_ref, "median_error": 0.0, "p99_error": 0.0}]
+    norm = np.linalg.norm(ref, axis=1)
+    for th in thetas:
+        acc, t = timed(method="tree", theta=float(th))
+        rel = np.linalg.norm(acc - ref, axis=1) / norm
+        rows.append({"method": "tree", "theta": float(th), "wall_time": t,
+                     "median_error": float(np.median(rel)), "p99_error": float(np.percentile(rel, 99))})
+    return rows
+
+
+@dataclass
+class RunRecord:
+    """A finished run as stored by :func:`cached_run`: arrays and the summary, no objects.
+
+    Attributes: ``state`` (final fields), ``history`` (conserved quantities against
+    time), ``snapshots`` (list of dicts with ``t`` and the kept fields), ``dts``,
+    ``summary`` (:meth:`RunResult.summary`, JSON types), ``meta`` (the scene's
+    meta data), ``wall_time`` (s, of the run that was stored) and ``from_cache``.
+    """
+
+    state: dict
+    history: dict
+    snapshots: list
+    dts: np.ndarray
+    summary: dict
+    meta: dict
+    wall_time: float
+    from_cache: bool = False
+
+    @property
+    def t(self):
+        return self.summary["t_final"]
+
+    @property
+    def steps(self):
+        return self.summary["steps"]
+
+    def energy_drift(self):
+        e = self.history["E_total"]
+        return float((e[-1] - e[0]) / abs(e[0]))
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.floating, np.integer, np.bool_)):
+        return obj.item()
+    return obj
+
+
+def _settings_key(settings):
+    """Settings for the cache key; a value naming an existing file is keyed by its content."""
+    out = {}
+    for k, v in settings.items():
+        if isinstance(v, (str, os.PathLike)) and len(str(v)) < 4096 and Path(v).is_file():
+            out[k] = {"file_sha256": hashlib.sha256(Path(v).read_bytes()).hexdigest()}
+        else:
+            out[k] = v
+    return out
+
+
+def cached_run(scene, settings=None, snapshot_every=None, fields=("x", "v", "h", "rho", "e"),
+               cache=True, progress=False):
+    """Run a built-in scene once and keep the result on disk (for the book's longer runs).
+
+    The key is the scene, its settings (a file is keyed by its content), the
+    snapshot choice, a hash of the library's code and this machine, as for
+    :func:`sweep`; so the book build runs each scene once and the notebook tests
+    reuse the stored run.
+
+    Parameters
+    ----------
+    scene : str
+        Built-in scene name.
+    settings : dict, optional
+        Scene parameters.
+    snapshot_every : int, optional
+        Keep the state every this many steps (fields ``fields``).
+    cache : bool
+        Read and write the disk cache.
+    progress : bool
+        Show a tqdm bar over simulated time.
+
+    Returns
+    -------
+    RunRecord
+    """
+    from sphcourse.solver.engine import Snapshots
+
+    settings = dict(settings or {})
+    key = hashlib.sha256(json.dumps(
+        {"kind": "run", "scene": scene, "settings": _settings_key(settings), "every": snapshot_every,
+         "fields": list(fields), "code": code_version(), "machine": _machine()},
+        sort_keys=True, default=str).encode()).hexdigest()[:24]
+    path = _cache_dir() / f"run-{key}.npz"
+    if cache and path.exists():
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                return _record_from(z, from_cache=True)
+        except (OSError, ValueError, KeyError):
+            pass
+    sc = make_scene(scene, **settings)
+    if snapshot_every:
+        sc.outputs = Snapshots(every=snapshot_every, fields=tuple(fields))
+    bar = update = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        total = sc.time.t_end if sc.time.t_end is not None else sc.time.n_steps
+        bar = tqdm(total=total, desc=scene, leave=False)
+
+        def update(step, t):
+            bar.update((t if sc.time.t_end is not None else step) - bar.n)
+    try:
+        res = run(sc, progress=update)
+    finally:
+        if bar is not None:
+            bar.close()
+    arrays = {f"state/{k}": v for k, v in res.state.items()}
+    arrays.update({f"history/{k}": v for k, v in res.history.items()})
+    for i, snap in enumerate(res.snapshots):
+        arrays.update({f"snap/{i:05d}/{k}": np.asarray(v) for k, v in snap.items()})
+    arrays["dts"] = res.dts
+    arrays["summary"] = np.array(json.dumps(_jsonable(res.summary())))
+    arrays["meta"] = np.array(json.dumps(_jsonable(sc.meta or {})))
+    arrays["wall_time"] = np.array(res.wall_time)
+    if cache:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.tmp")
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+        tmp.replace(path)
+    return _record_from(arrays, from_cache=False)
+
+
+def _record_from(z, from_cache):
+    files = list(z.files) if hasattr(z, "files") else list(z)
+    state = {k[6:]: np.array(z[k]) for k in files if k.startswith("state/")}
+    history = {k[8:]: np.array(z[k]) for k in files if k.startswith("history/")}
+    snaps = {}
+    for k in files:
+        if k.startswith("snap/"):
+            _, i, f = k.split("/")
+            val = np.array(z[k])
+            snaps.setdefault(i, {})[f] = float(val) if f == "t" else val
+    return RunRecord(state=state, history=history, snapshots=[snaps[i] for i in sorted(snaps)],
+                     dts=np.array(z["dts"]), summary=json.loads(str(z["summary"])),
+                     meta=json.loads(str(z["meta"])), wall_time=float(z["wall_time"]),
+                     from_cache=from_cache)

@@ -1,0 +1,116 @@
+"""Scenes: plain declarations of particles, effects, integrator, time control and outputs.
+
+A scene family is one module; each scene in it is a factory whose keyword parameters
+and defaults are the scene's settings (``--set name=value`` on the command line):
+
+:mod:`sphcourse.scenes.shock_tubes`
+    Project 1: the manual's Table 1 (``sod-lab``, ``sod-lab-inviscid``) and Sod's
+    classic states of Eqn. (1) (``sod``), all built by :func:`shock_tube`.
+:mod:`sphcourse.scenes.planets`
+    Project 2: relaxing a Planet file, an isolated planet, two planets colliding.
+:mod:`sphcourse.scenes.initial_conditions`
+    Particle placements the scenes and the tests start from (polytrope planets,
+    lattices, a Plummer sphere).
+
+This package sits above :mod:`sphcourse.solver`, :mod:`sphcourse.exact` and
+:mod:`sphcourse.io` and may import them; it imports nothing of :mod:`sphcourse.course`.
+The registry :data:`SCENES` below names every built-in scene.
+"""
+from __future__ import annotations
+
+import inspect
+from dataclasses import dataclass
+from typing import Callable
+
+from sphcourse.scenes.planets import (collision_scene, data_file, mutual_escape_speed, planet_collision,
+                                      planet_evolve, planet_relax, planet_scene, shipped_planets)
+from sphcourse.scenes.shock_tubes import (SOD_LEFT, SOD_RIGHT, TABLE1_LEFT, TABLE1_RIGHT, shock_tube,
+                                          sod, sod_lab, sod_lab_inviscid)
+from sphcourse.solver.engine import SceneError
+
+__all__ = ["SCENES", "SceneEntry", "get_scene", "make_scene", "shock_tube", "sod_lab", "sod_lab_inviscid",
+           "sod", "SOD_LEFT", "SOD_RIGHT", "TABLE1_LEFT", "TABLE1_RIGHT", "planet_scene", "planet_relax",
+           "planet_evolve", "planet_collision", "collision_scene", "mutual_escape_speed", "shipped_planets",
+           "data_file"]
+
+
+@dataclass(frozen=True)
+class SceneEntry:
+    factory: Callable
+    description: str
+
+    def parameters(self):
+        """Parameter name -> default value."""
+        return {k: p.default for k, p in inspect.signature(self.factory).parameters.items()}
+
+
+#: scene name -> factory and one-line description (``python -m sphcourse list``)
+SCENES = {
+    "sod-lab": SceneEntry(sod_lab, "Sod shock tube exactly as the manual's Table 1, viscosity on"),
+    "sod-lab-inviscid": SceneEntry(sod_lab_inviscid, "Table 1 set-up with Pi = 0 (no artificial viscosity)"),
+    "sod": SceneEntry(sod, "classic Sod states of Eqn. (1): rho_R = 0.125, p_R = 0.1"),
+    "planet-relax": SceneEntry(
+        planet_relax, "relax a shipped (or given) Planet file with damping and self-gravity"),
+    "planet-evolve": SceneEntry(
+        planet_evolve, "a Planet file evolved without damping (it oscillates unless relaxed)"),
+    "planet-collision": SceneEntry(
+        planet_collision, "two planets from a Planet file colliding at (a multiple of) the escape speed"),
+    "collision": SceneEntry(planet_collision, "the same as planet-collision (the lab's name for it)"),
+}
+
+
+def get_scene(name):
+    try:
+        return SCENES[name]
+    except (KeyError, TypeError):
+        raise SceneError(f"unknown scene {name!r}; known scenes: {', '.join(sorted(SCENES))}") from None
+
+
+def _parse_value(name, text, default):
+    """Parse ``text`` for parameter ``name`` following the type of its default."""
+    low = text.strip().lower()
+    if isinstance(default, bool):
+        if low in ("true", "1", "yes", "on"):
+            return True
+        if low in ("false", "0", "no", "off"):
+            return False
+        raise SceneError(f"parameter {name!r} expects true or false, got {text!r}")
+    if default is None:          # optional numbers (t_end, cfl)
+        if low in ("none", ""):
+            return None
+        try:
+            return float(text)
+        except ValueError:
+            raise SceneError(f"parameter {name!r} expects a number or none, got {text!r}") from None
+    if isinstance(default, int):
+        try:
+            return int(text)
+        except ValueError:
+            raise SceneError(f"parameter {name!r} expects an integer, got {text!r}") from None
+    if isinstance(default, float):
+        try:
+            return float(text)
+        except ValueError:
+            raise SceneError(f"parameter {name!r} expects a number, got {text!r}") from None
+    return text
+
+
+def make_scene(name, settings=None, **overrides):
+    """Build scene ``name``; ``settings`` maps parameter names to strings (from ``--set``).
+
+    Unknown parameter names are refused with the list of known ones.
+    """
+    entry = get_scene(name)
+    params = entry.parameters()
+    kwargs = {}
+    for key, text in (settings or {}).items():
+        if key not in params:
+            raise SceneError(f"scene {name!r} has no parameter {key!r}; "
+                             f"known parameters: {', '.join(params)}")
+        kwargs[key] = _parse_value(key, text, params[key])
+    for key, value in overrides.items():
+        if key not in params:
+            raise SceneError(f"scene {name!r} has no parameter {key!r}; "
+                             f"known parameters: {', '.join(params)}")
+        kwargs[key] = value
+    return entry.factory(**kwargs)

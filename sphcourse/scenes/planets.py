@@ -1,0 +1,202 @@
+"""Planet scenes (Project 2): relaxation, an isolated planet, collisions."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from sphcourse.constants import G
+from sphcourse.io.planet_file import read_planet
+from sphcourse.scenes.initial_conditions import make_planet
+from sphcourse.scenes._params import _number
+from sphcourse.solver.engine import Particles, Scene, SceneError, TimeControl
+
+
+__all__ = ["data_file", "planet_scene", "planet_relax", "planet_evolve", "shipped_planets",
+           "mutual_escape_speed", "collision_scene", "planet_collision"]
+
+
+# --- Project 2: planets --------------------------------------------------------------
+def data_file(name):
+    """Path of a Planet file shipped with the course (``name`` relative to ``sphcourse/data``)."""
+    return str(Path(__file__).resolve().parent.parent / "data" / name)
+
+
+def planet_scene(planet, name, description, relax=False, gamma=2.0, eta=1.2, tau=0.5,
+                 t_end=10.0, cfl=0.3, stop_fraction=1e-4, stop_after=3.0, gravity="brute",
+                 theta=0.5, alpha=1.0, beta=2.0, energy_form="asymmetric"):
+    """An isolated planet: variable h, ideal gas, pressure, viscosity and self-gravity.
+
+    The pressure heating is in the asymmetric form by default (each particle heated
+    by its own pressure, see :func:`sphcourse.solver.effects.pressure.pressure_force`): with
+    the manual's symmetric form the cold outer particles of a planet that expands
+    after an impact are cooled below zero internal energy.
+
+    Times (``tau``, ``t_end``, ``stop_after``) are in units of the dynamical time
+    t_dyn = sqrt(R^3 / (G M)) of the planet (R: its outermost particle). With
+    ``relax`` a damping effect (time ``tau``) is added and the run stops once
+    E_kin < ``stop_fraction`` |E_pot| (not before ``stop_after``).
+    """
+
+    gamma, eta = _number("gamma", gamma), _number("eta", eta)
+    if not (gamma > 1 and eta > 0):
+        raise SceneError(f"planet scene needs gamma > 1 and eta > 0, got gamma = {gamma!r}, eta = {eta!r}")
+    M = float(planet.m.sum())
+    R = planet.radius()
+    t_dyn = float(np.sqrt(R**3 / (G * M)))
+    effects = [("density_h_solve", {"eta": eta}),
+               ("ideal_gas", {"gamma": gamma, "sound_speed": "adiabatic"}),
+               ("pressure_force", {"energy_form": energy_form}),
+               ("monaghan_viscosity", {"alpha": alpha, "beta": beta}),
+               ("self_gravity", {"method": gravity, "theta": theta})]
+    if relax:
+        effects.append(("damping", {"tau": tau * t_dyn}))
+        time = TimeControl(cfl=cfl, t_end=t_end * t_dyn, stop_kinetic_fraction=stop_fraction,
+                           stop_after=stop_after * t_dyn)
+    else:
+        time = TimeControl(cfl=cfl, t_end=t_end * t_dyn)
+    return Scene(name, planet.to_particles(gamma, eta), effects, time, description=description,
+                 meta={"t_dyn": t_dyn, "M": M, "R": R, "n": planet.n, "gamma": gamma})
+
+
+def planet_relax(file="Planet1035.dat", gamma=2.0, eta=1.2, tau=0.5, t_end=30.0, cfl=0.3,
+                 stop_fraction=1e-4, stop_after=3.0, gravity="brute", theta=0.5,
+                 energy_form="asymmetric", n=0):
+    """Relax a Planet file with damping until E_kin < stop_fraction |E_pot|.
+
+    ``file`` is a path, or the name of a planet shipped with the course
+    (``Planet1035.dat``, ``Planet5923.dat``). With ``n > 0`` a Jupiter-like
+    polytrope of about ``n`` particles is generated instead
+    (:func:`sphcourse.scenes.initial_conditions.make_planet`, SEA placement) and ``file`` is ignored.
+    """
+    from pathlib import Path
+
+    from sphcourse.io.planet_file import read_planet
+
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+        raise SceneError(f"n must be a non-negative integer (0: use the file), got {n!r}")
+    if n > 0:
+        if n < 50:
+            raise SceneError(f"n = {n} is too few particles for a planet (at least 50)")
+        planet = make_planet(int(n))
+        label = f"a generated {planet.n}-particle polytrope"
+    else:
+        path = file if Path(file).exists() else data_file(file)
+        if not Path(path).exists():
+            raise SceneError(f"no planet file {file!r} (shipped: {', '.join(shipped_planets())})")
+        planet = read_planet(path)
+        label = Path(path).name
+    return planet_scene(planet, "planet-relax",
+                        f"relax {label} with damping (tau = {tau} t_dyn)", relax=True,
+                        gamma=gamma, eta=eta, tau=tau, t_end=t_end, cfl=cfl,
+                        stop_fraction=stop_fraction, stop_after=stop_after, gravity=gravity, theta=theta,
+                        energy_form=energy_form)
+
+
+def planet_evolve(file="Planet1035.dat", gamma=2.0, eta=1.2, t_end=10.0, cfl=0.3, gravity="brute",
+                  theta=0.5, energy_form="asymmetric"):
+    """A Planet file left alone (no damping) for ``t_end`` dynamical times.
+
+    ``file`` is a path, or the name of a planet shipped with the course; shipped
+    planets are read as generated (use ``relaxed/Planet1035.dat`` for the relaxed one).
+    """
+    from pathlib import Path
+
+
+    path = file if Path(file).exists() else data_file(file)
+    if not Path(path).exists():
+        raise SceneError(f"no planet file {file!r} (shipped: {', '.join(shipped_planets())})")
+    return planet_scene(read_planet(path), "planet-evolve", f"{Path(path).name} left alone (no damping)",
+                        relax=False, gamma=gamma, eta=eta, t_end=t_end, cfl=cfl, gravity=gravity, theta=theta,
+                        energy_form=energy_form)
+
+
+def shipped_planets():
+    """Names of the Planet files that ship with the course (relative to sphcourse/data)."""
+    from pathlib import Path
+
+    root = Path(data_file(""))
+    return sorted(str(p.relative_to(root)) for p in root.rglob("Planet*.dat"))
+
+
+def mutual_escape_speed(M1, R1, M2, R2):
+    r"""Mutual escape speed at contact, :math:`v_\mathrm{esc} = \sqrt{2G(M_1+M_2)/(R_1+R_2)}`."""
+
+    return float(np.sqrt(2.0 * G * (M1 + M2) / (R1 + R2)))
+
+
+def collision_scene(planet, v_rel=None, impact_parameter=0.0, separation=1.5, spin_period=None,
+                    t_end=3.0, cfl=0.3, gamma=2.0, eta=1.2, gravity="brute", theta=0.5,
+                    name="planet-collision", energy_form="asymmetric"):
+    r"""Two copies of ``planet`` sent at each other, in their centre-of-mass frame.
+
+    The planets (radius R each, from the outermost particle) start ``separation``
+    (R1 + R2) apart along x, offset by ``impact_parameter`` (R1 + R2) along y, and
+    approach with relative speed ``v_rel`` (default: their mutual escape speed at
+    contact, :func:`mutual_escape_speed`). ``spin_period`` T (s) adds
+    :math:`\mathbf v = \boldsymbol\omega\times\mathbf r` with :math:`\boldsymbol\omega = (0, 0, 2\pi/T)`
+    about each planet's centre. ``t_end`` is in units of the time to contact at v_rel.
+    """
+    from sphcourse.solver.engine import Scene, TimeControl
+
+    M = float(planet.m.sum())
+    com = (planet.m[:, None] * planet.x).sum(axis=0) / M
+    x0 = planet.x - com
+    v0 = planet.v - (planet.m[:, None] * planet.v).sum(axis=0) / M
+    R = float(np.max(np.linalg.norm(x0, axis=1)))
+    if not (separation > 0 and impact_parameter >= 0):
+        raise SceneError("separation must be > 0 and impact_parameter >= 0")
+    v = mutual_escape_speed(M, R, M, R) if v_rel is None else _number("v_rel", v_rel)
+    if not v >= 0:
+        raise SceneError(f"v_rel must be >= 0, got {v_rel!r}")
+    if spin_period is not None:
+        if not spin_period > 0:
+            raise SceneError(f"spin_period must be > 0, got {spin_period!r}")
+        omega = np.array([0.0, 0.0, 2.0 * np.pi / float(spin_period)])
+        v0 = v0 + np.cross(omega, x0)
+    d = separation * 2 * R
+    b = impact_parameter * 2 * R
+    shift = np.array([d / 2, b / 2, 0.0])
+    kick = np.array([v / 2, 0.0, 0.0])
+    x = np.concatenate([x0 - shift, x0 + shift])
+    vel = np.concatenate([v0 + kick, v0 - kick])
+    m = np.concatenate([planet.m, planet.m])
+    rho = np.concatenate([planet.rho, planet.rho])
+    p = np.concatenate([planet.p, planet.p])
+    particles = Particles(x=x, v=vel, m=m, h=eta * np.cbrt(m / rho), e=p / ((gamma - 1) * rho))
+    t_contact = max(d - 2 * R, 0.0) / v if v > 0 else 1.0
+    effects = [("density_h_solve", {"eta": eta}),
+               ("ideal_gas", {"gamma": gamma, "sound_speed": "adiabatic"}),
+               ("pressure_force", {"energy_form": energy_form}),
+               ("monaghan_viscosity", {"alpha": 1.0, "beta": 2.0}),
+               ("self_gravity", {"method": gravity, "theta": theta})]
+    return Scene(name, particles, effects, TimeControl(cfl=cfl, t_end=t_end * t_contact),
+                 description=f"two {planet.n}-particle planets, v_rel = {v:.4g} m/s, "
+                             f"b = {impact_parameter} (R1+R2)",
+                 meta={"v_rel": v, "v_esc": mutual_escape_speed(M, R, M, R), "R": R, "M": M,
+                       "impact_parameter": impact_parameter, "t_contact": t_contact,
+                       "spin_period": spin_period})
+
+
+def planet_collision(file="relaxed/Planet1035.dat", v_rel_over_escape=1.0, impact_parameter=0.0,
+                     separation=1.5, spin_period=None, t_end=3.0, cfl=0.3, gravity="brute",
+                     theta=0.5, energy_form="asymmetric"):
+    """Two copies of a Planet file colliding at ``v_rel_over_escape`` times the escape speed.
+
+    The default ``file`` is the relaxed 1035-particle planet that ships with the course
+    (``relaxed/Planet1035.dat``, made by ``python -m sphcourse run planet-relax``); a
+    path to any Planet file works (relax it first).
+    """
+    from pathlib import Path
+
+
+    path = file if Path(file).exists() else data_file(file)
+    if not Path(path).exists():
+        raise SceneError(f"no planet file {file!r} (shipped: {', '.join(shipped_planets())})")
+    planet = read_planet(path)
+    M = float(planet.m.sum())
+    R = planet.radius()
+    v = _number("v_rel_over_escape", v_rel_over_escape) * mutual_escape_speed(M, R, M, R)
+    return collision_scene(planet, v_rel=v, impact_parameter=impact_parameter, separation=separation,
+                           spin_period=spin_period, t_end=t_end, cfl=cfl, gravity=gravity, theta=theta,
+                           energy_form=energy_form)

@@ -1,0 +1,271 @@
+r"""Density by summation — the first line of the manual's Eqn. (2)."""
+from __future__ import annotations
+
+import numpy as np
+
+from sphcourse.solver._jit import jit, pick, prange, serial_and_parallel
+from sphcourse.solver.neighbours import chunk_rows
+from sphcourse.solver.kernels import (CUBIC, QUINTIC, WENDLAND_C2, _dist2, _dshape, _ipow, _lane_sum,
+                                      _pow_dim, _shape)
+from sphcourse.solver.effects.base import Effect, Param
+
+
+#: particles per work item of the parallel pair loops (each item allocates its scratch once)
+CHUNK = 256
+
+
+@jit(inline="always")
+def _density_terms(K, d, nn, r2, hj, w, hi):
+    """w[k] <- m_j W_ij (without sigma) for kernel K, given r_ij^2, h_j and w[k] = m_j.
+
+    (For h_j = h_i, 2 / (h_i + h_j) is exactly 1 / h_i: one formula serves both.)
+    """
+    for k in range(nn):
+        inv_h = 2.0 / (hi + hj[k])                          # 1 / h_ij (Eqn. 7)
+        w[k] = w[k] * _pow_dim(inv_h, d) * _shape(K, d, np.sqrt(r2[k]) * inv_h)
+
+# one compiled function per kernel, shared by the serial and the parallel loop (compiling
+# the three inlined variants into every loop took several times as long)
+@jit
+def _density_terms_cubic(d, nn, r2, hj, w, hi):
+    _density_terms(CUBIC, d, nn, r2, hj, w, hi)
+
+
+@jit
+def _density_terms_wendland_c2(d, nn, r2, hj, w, hi):
+    _density_terms(WENDLAND_C2, d, nn, r2, hj, w, hi)
+
+
+@jit
+def _density_terms_quintic(d, nn, r2, hj, w, hi):
+    _density_terms(QUINTIC, d, nn, r2, hj, w, hi)
+
+
+def _density_sum(x, m, h, off, idx, kid, sigma, rho):
+    n, d = x.shape
+    for ch in prange((n + CHUNK - 1) // CHUNK):
+        i0, i1, most = chunk_rows(off, ch, CHUNK)
+        scratch = np.empty((3, most))
+        r2 = scratch[0]
+        hj = scratch[1]
+        w = scratch[2]
+        for i in range(i0, i1):
+            b0 = off[i]
+            nn = off[i + 1] - b0
+            hi = h[i]
+            inv_hi = 1.0 / hi
+            # gather: squared distances, h_j and m_j of the neighbours (scalar loads) ...
+            if d == 3:                      # the same sum as _dist2, with x_i in registers
+                xi0 = x[i, 0]
+                xi1 = x[i, 1]
+                xi2 = x[i, 2]
+                for k in range(nn):
+                    j = idx[b0 + k]
+                    e0 = xi0 - x[j, 0]
+                    e1 = xi1 - x[j, 1]
+                    e2 = xi2 - x[j, 2]
+                    r2[k] = e0 * e0 + e1 * e1 + e2 * e2
+                    hj[k] = h[j]
+                    w[k] = m[j]
+            else:
+                for k in range(nn):
+                    j = idx[b0 + k]
+                    r2[k] = _dist2(x, i, j)
+                    hj[k] = h[j]
+                    w[k] = m[j]
+            # ... then m_j W_ij over contiguous arrays: a vectorised loop, compiled once per
+            # kernel (a loop that could take any of the three shapes would not vectorise)
+            if kid == CUBIC:
+                _density_terms_cubic(d, nn, r2, hj, w, hi)
+            elif kid == WENDLAND_C2:
+                _density_terms_wendland_c2(d, nn, r2, hj, w, hi)
+            else:
+                _density_terms_quintic(d, nn, r2, hj, w, hi)
+            self_term = m[i] * _pow_dim(inv_hi, d) * _shape(kid, d, 0.0)
+            rho[i] = sigma * (self_term + _lane_sum(w, nn))
+
+
+_density_serial, _density_parallel = serial_and_parallel(_density_sum)
+
+
+def density_sum(x, m, h, nbrs, kernel, dim, out=None):
+    r"""Density summation :math:`\rho_i = \sum_j m_j W(r_{ij}, h_{ij})` (Eqn. 2, line 1).
+
+    The self-term :math:`m_i W(0, h_i)` is included; pairs use the mean smoothing
+    length :math:`h_{ij} = (h_i + h_j)/2` of Eqn. (7), which keeps the sum symmetric.
+    Each particle gathers its own sum (in parallel for large N).
+
+    Parameters
+    ----------
+    x : ndarray (N, d)
+    m, h : ndarray (N,)
+    nbrs : sphcourse.solver.neighbours.Neighbours
+        Full neighbour lists (``neighbour_lists(x, h, kernel.support)``).
+    kernel : sphcourse.solver.kernels.Kernel
+    dim : int
+    out : ndarray (N,), optional
+
+    Returns
+    -------
+    ndarray (N,)
+    """
+    rho = np.empty(x.shape[0]) if out is None else out
+    pick(_density_serial, _density_parallel, x.shape[0])(
+        x, m, h, nbrs.offsets, nbrs.idx, kernel.kid, kernel.norm(dim), rho)
+    return rho
+
+
+class DensitySummation(Effect):
+    """Density from the particle positions, :math:`\\rho_i = \\sum_j m_j W_{ij}`."""
+
+    name = "density_summation"
+    summary = "density by summation over neighbours, rho_i = sum_j m_j W_ij"
+    equations = "Eqn. 2 (first line)"
+    needs = ("x", "m", "h")
+    provides = ("rho",)
+    PARAMS = {}
+
+    def compute(self, state, nbrs, ctx):
+        density_sum(state["x"], state["m"], state["h"], nbrs, ctx.kernel, ctx.dim, out=state["rho"])
+
+
+def _h_newton(x, m, h, off, idx, kid, sigma, eta, tol, max_iter, h_limit, rho, iters, ok):
+    """Per particle: solve sum_j m_j W(r_ij, h) = m_i (eta / h)^d for h by Newton's method.
+
+    Only neighbours in the particle's (gather) list are used; ``h_limit`` is the
+    largest h that list is complete for. ``ok[i]`` is False if the solution would
+    need a larger list (the caller then rebuilds the lists and calls again).
+    """
+    n, d = x.shape
+    for ch in prange((n + CHUNK - 1) // CHUNK):
+        i0, i1, most = chunk_rows(off, ch, CHUNK)
+        scratch = np.empty((2, most))
+        rr = scratch[0]                 # r_ij of i's list, computed once for all iterations
+        mj = scratch[1]
+        for i in range(i0, i1):
+            b0 = off[i]
+            nn = off[i + 1] - b0
+            for k in range(nn):
+                j = idx[b0 + k]
+                rr[k] = np.sqrt(_dist2(x, i, j))
+                mj[k] = m[j]
+            hi = h[i]
+            converged = False
+            it = 0
+            while it < max_iter:
+                it += 1
+                s = m[i] * sigma / _ipow(hi, d) * _shape(kid, d, 0.0)
+                ds = -d * s / hi                                  # d/dh of the self term
+                w = sigma / _ipow(hi, d)
+                for k in range(nn):
+                    q = rr[k] / hi
+                    s += mj[k] * w * _shape(kid, d, q)
+                    ds -= mj[k] * w / hi * (d * _shape(kid, d, q) + q * _dshape(kid, d, q))
+                target = m[i] * _ipow(eta / hi, d)
+                f = s - target
+                fp = ds + d * target / hi
+                step = f / fp if fp != 0.0 else 0.0
+                hn = hi - step
+                if hn < 0.7 * hi:                     # damped: at most 30 % per iteration
+                    hn = 0.7 * hi
+                elif hn > 1.3 * hi:
+                    hn = 1.3 * hi
+                done = abs(hn - hi) <= tol * hi
+                hi = hn
+                if hi > h_limit[i]:
+                    break
+                if done:
+                    converged = True
+                    break
+            iters[i] = it
+            ok[i] = converged and hi <= h_limit[i]
+            h[i] = min(hi, h_limit[i])
+            # density at the final h
+            s = m[i] * sigma / _ipow(h[i], d) * _shape(kid, d, 0.0)
+            for k in range(nn):
+                s += mj[k] * sigma / _ipow(h[i], d) * _shape(kid, d, rr[k] / h[i])
+            rho[i] = s
+
+
+_h_newton_serial, _h_newton_parallel = serial_and_parallel(_h_newton)
+
+
+def density_and_h(x, m, h, kernel, dim, eta=1.2, tol=1e-6, max_iter=30, margin=1.3,
+                  search="cell", max_rebuilds=10):
+    r"""Solve density and smoothing length together (manual Eqns. 2 and 10).
+
+    For every particle, find :math:`h_i` with
+    :math:`\rho_i = \sum_j m_j W(r_{ij}, h_i) = m_i\,(\eta/h_i)^d`, i.e. Eqn. (10)
+    :math:`h_i = \eta (m_i/\rho_i)^{1/d}` with the density of Eqn. (2) evaluated at
+    that same :math:`h_i`. Newton's method per particle (steps damped to 30 %),
+    to a relative tolerance ``tol`` in at most ``max_iter`` iterations, on
+    neighbour lists built with ``margin`` times the current h; particles whose h
+    outgrows their list get a new list (at most ``max_rebuilds`` times).
+
+    Returns
+    -------
+    rho, h : ndarray (N,)
+    info : dict
+        ``iterations`` (largest per particle), ``rebuilds``, ``unconverged`` (count).
+    """
+    from sphcourse.solver.neighbours import neighbour_lists
+
+    h = np.array(h, dtype=np.float64, copy=True)
+    n = x.shape[0]
+    rho = np.empty(n)
+    iters = np.zeros(n, np.int64)
+    ok = np.zeros(n, np.bool_)
+    fn = pick(_h_newton_serial, _h_newton_parallel, n)
+    todo = np.arange(n)
+    rebuilds = 0
+    max_it = 0
+    while True:
+        h_search = margin * h
+        nbrs = neighbour_lists(x, h_search, kernel.support, search, gather=True)
+        fn(x, m, h, nbrs.offsets, nbrs.idx, kernel.kid, kernel.norm(dim), float(eta), float(tol),
+           int(max_iter), h_search, rho, iters, ok)
+        max_it = max(max_it, int(iters[todo].max())) if todo.size else max_it
+        todo = np.flatnonzero(~ok)
+        grew = todo[h[todo] >= h_search[todo] * (1 - 1e-12)]
+        if grew.size == 0 or rebuilds >= max_rebuilds:
+            break
+        rebuilds += 1
+    return rho, h, {"iterations": max_it, "rebuilds": rebuilds, "unconverged": int((~ok).sum())}
+
+
+class DensityAndSmoothingLength(Effect):
+    r"""Density summation with a variable smoothing length solved from Eqn. (10).
+
+    Replaces ``density_summation`` where h should follow the local particle spacing,
+    :math:`h_i = \eta (m_i/\rho_i)^{1/d}` with :math:`\rho_i` summed at that same h.
+    """
+
+    name = "density_h_solve"
+    summary = "density and variable h solved together: rho_i(h_i) = m_i (eta/h_i)^d, Newton"
+    equations = "Eqns. 2 (first line) and 10"
+    needs = ("x", "m", "h")
+    provides = ("rho", "h")
+    uses_neighbours = False            # builds its own (gather) lists while it iterates
+    PARAMS = {
+        "eta": Param(float, 1.2, lambda e: e > 0, "must be > 0", "the fudge factor of Eqn. 10"),
+        "tol": Param(float, 1e-6, lambda t: 0 < t < 0.1, "must be in (0, 0.1)", "relative tolerance on h"),
+        "max_iter": Param(int, 30, lambda k: k >= 1, "must be >= 1", "Newton iterations per particle"),
+    }
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self.stats = {"evaluations": 0, "iterations_max": 0, "rebuilds": 0, "unconverged_max": 0}
+
+    def compute(self, state, nbrs, ctx):
+        rho, h, info = density_and_h(state["x"], state["m"], state["h"], ctx.kernel, ctx.dim,
+                                     self.eta, self.tol, self.max_iter)
+        state["rho"][:] = rho
+        state["h"][:] = h
+        st = self.stats
+        st["evaluations"] += 1
+        st["iterations_max"] = max(st["iterations_max"], info["iterations"])
+        st["rebuilds"] += info["rebuilds"]
+        st["unconverged_max"] = max(st["unconverged_max"], info["unconverged"])
+
+    def report(self):
+        return dict(self.stats)

@@ -1,0 +1,208 @@
+r"""Monaghan artificial viscosity (Eqns. 3–7) in the momentum and energy equations."""
+from __future__ import annotations
+
+import numpy as np
+
+from sphcourse.solver._jit import jit, pick, prange, serial_and_parallel
+from sphcourse.solver.neighbours import chunk_rows
+from sphcourse.solver.kernels import CUBIC, QUINTIC, WENDLAND_C2, _dshape, _lane_dot, _lane_sum, _pow_dim
+from sphcourse.solver.effects.base import Effect, Param
+
+
+#: particles per work item of the parallel pair loop (each item allocates its scratch once)
+CHUNK = 256
+
+
+@jit(inline="always")
+def _viscosity_terms(K, d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha, beta,
+                     eps2):
+    """For kernel K and the approaching pairs k < na: mj[k] <- g = m_j Pi_ij F_ij,
+    vdx[k] <- g v_ij.x_ij / 2 and mu[k] <- -phi_ij (0 outside the kernel support).
+
+    (For h_j = h_i, (h_i + h_j) / 2 is exactly h_i: one formula serves both.)
+    """
+    for k in range(na):
+        r = np.sqrt(r2[k])
+        hij = 0.5 * (hi + hj[k])                                    # Eqn. 7
+        inv_h = 1.0 / hij
+        phi = hij * vdx[k] / (r2[k] + eps2 * hij * hij)             # Eqn. 4, varphi = eps h_ij
+        cbar = 0.5 * (ci + cj[k])                                   # Eqn. 6
+        rhobar = 0.5 * (rhoi + rhoj[k])                             # Eqn. 5
+        Pi = (-alpha * cbar * phi + beta * phi * phi) / rhobar       # Eqn. 3
+        F = sigma * (_pow_dim(inv_h, d) * inv_h) * _dshape(K, d, r * inv_h) / r
+        g = mj[k] * Pi * F
+        mu[k] = -phi if F != 0.0 else 0.0            # F = 0: outside the support (a skin)
+        vdx[k] = 0.5 * g * vdx[k]
+        mj[k] = g
+
+
+# one compiled function per kernel, shared by the serial and the parallel loop (compiling
+# the three inlined variants into every loop took several times as long)
+@jit
+def _viscosity_terms_cubic(d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha, beta,
+                           eps2):
+    _viscosity_terms(CUBIC, d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha, beta,
+                     eps2)
+
+
+@jit
+def _viscosity_terms_wendland_c2(d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha,
+                                 beta, eps2):
+    _viscosity_terms(WENDLAND_C2, d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha,
+                     beta, eps2)
+
+
+@jit
+def _viscosity_terms_quintic(d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha,
+                             beta, eps2):
+    _viscosity_terms(QUINTIC, d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha,
+                     beta, eps2)
+
+
+def _monaghan(x, v, m, h, rho, c, off, idx, kid, sigma, alpha, beta, eps, dvdt, dedt, mu_max):
+    n, d = x.shape
+    eps2 = eps * eps
+    for ch in prange((n + CHUNK - 1) // CHUNK):
+        i0, i1, most = chunk_rows(off, ch, CHUNK)
+        scratch = np.empty((10, most))
+        dx = scratch[0:3]               # x_i - x_j
+        r2 = scratch[3]
+        vdx = scratch[4]                # v_ij . x_ij, then the heating terms
+        hj = scratch[5]
+        mj = scratch[6]                 # m_j, then g = m_j Pi_ij F_ij
+        cj = scratch[7]
+        rhoj = scratch[8]
+        mu = scratch[9]                 # -phi_ij of the pairs that count, else 0
+        for i in range(i0, i1):
+            b0 = off[i]
+            hi = h[i]
+            ci = c[i]
+            rhoi = rho[i]
+            # gather the approaching pairs (Eqn. 3: Pi_ij = 0 for the others) into contiguous
+            # arrays; each is written, and kept by advancing na, without a branch
+            na = 0
+            if d == 3:                      # the same sums as below, with i's data in registers
+                xi0 = x[i, 0]
+                xi1 = x[i, 1]
+                xi2 = x[i, 2]
+                vi0 = v[i, 0]
+                vi1 = v[i, 1]
+                vi2 = v[i, 2]
+                dx0 = dx[0]
+                dx1 = dx[1]
+                dx2 = dx[2]
+                for k in range(b0, off[i + 1]):
+                    j = idx[k]
+                    e0 = xi0 - x[j, 0]
+                    e1 = xi1 - x[j, 1]
+                    e2 = xi2 - x[j, 2]
+                    acc = e0 * e0 + e1 * e1 + e2 * e2
+                    vdotx = (vi0 - v[j, 0]) * e0 + (vi1 - v[j, 1]) * e1 + (vi2 - v[j, 2]) * e2
+                    dx0[na] = e0
+                    dx1[na] = e1
+                    dx2[na] = e2
+                    r2[na] = acc
+                    vdx[na] = vdotx
+                    hj[na] = h[j]
+                    mj[na] = m[j]
+                    cj[na] = c[j]
+                    rhoj[na] = rho[j]
+                    na += (vdotx < 0.0) & (acc != 0.0)
+            else:
+                for k in range(b0, off[i + 1]):
+                    j = idx[k]
+                    acc = 0.0
+                    vdotx = 0.0
+                    for cc in range(d):
+                        e = x[i, cc] - x[j, cc]
+                        dx[cc, na] = e
+                        acc += e * e
+                        vdotx += (v[i, cc] - v[j, cc]) * e
+                    r2[na] = acc
+                    vdx[na] = vdotx
+                    hj[na] = h[j]
+                    mj[na] = m[j]
+                    cj[na] = c[j]
+                    rhoj[na] = rho[j]
+                    na += (vdotx < 0.0) & (acc != 0.0)
+            # ... then the pair terms over contiguous arrays: a vectorised loop, compiled once
+            # per kernel (a loop that could take any of the three shapes would not vectorise)
+            if kid == CUBIC:
+                _viscosity_terms_cubic(d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma,
+                                       alpha, beta, eps2)
+            elif kid == WENDLAND_C2:
+                _viscosity_terms_wendland_c2(d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi,
+                                             sigma, alpha, beta, eps2)
+            else:
+                _viscosity_terms_quintic(d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma,
+                                         alpha, beta, eps2)
+            for cc in range(d):
+                dvdt[i, cc] -= _lane_dot(mj, dx[cc], na)
+            dedt[i] += _lane_sum(vdx, na)
+            top = 0.0
+            for k in range(na):
+                top = max(top, mu[k])
+            mu_max[i] = top
+
+
+_monaghan_serial, _monaghan_parallel = serial_and_parallel(_monaghan)
+
+
+def monaghan_viscosity(x, v, m, h, rho, c, nbrs, kernel, dim, alpha=1.0, beta=1.0, eps=0.1,
+                       dvdt=None, dedt=None, mu_max=None):
+    r"""Artificial-viscosity acceleration and heating (manual Eqns. 2–7).
+
+    .. math::
+
+        \Pi_{ij} = \begin{cases}
+          \dfrac{-\alpha_\Pi \bar c_{ij}\phi_{ij} + \beta_\Pi \phi_{ij}^2}{\bar\rho_{ij}},
+             & \mathbf{v}_{ij}\cdot\mathbf{x}_{ij} < 0,\\
+          0, & \text{otherwise},\end{cases}
+        \qquad
+        \phi_{ij} = \frac{h_{ij}\,\mathbf{v}_{ij}\cdot\mathbf{x}_{ij}}{|\mathbf{x}_{ij}|^2 + \varphi^2},
+        \quad \varphi = \epsilon\, h_{ij},
+
+    with the averages :math:`\bar\rho_{ij}`, :math:`\bar c_{ij}`, :math:`h_{ij}` of
+    Eqns. (5)–(7). :math:`\Pi_{ij}` enters Eqn. (2) next to the pressure terms.
+    Results are added into ``dvdt`` and ``dedt`` if given.
+
+    Returns
+    -------
+    dvdt : ndarray (N, d)
+    dedt : ndarray (N,)
+    mu_max : ndarray (N,)
+        Largest :math:`|\phi_{ij}|` over approaching neighbours (for the time step).
+    """
+    n = x.shape[0]
+    dvdt = np.zeros_like(x) if dvdt is None else dvdt
+    dedt = np.zeros(n) if dedt is None else dedt
+    mu_max = np.zeros(n) if mu_max is None else mu_max
+    pick(_monaghan_serial, _monaghan_parallel, n)(
+        x, v, m, h, rho, c, nbrs.offsets, nbrs.idx, kernel.kid, kernel.norm(dim),
+        float(alpha), float(beta), float(eps), dvdt, dedt, mu_max)
+    return dvdt, dedt, mu_max
+
+
+class MonaghanViscosity(Effect):
+    """Monaghan's artificial viscosity with the manual's alpha = beta = 1, varphi = 0.1 h_ij."""
+
+    name = "monaghan_viscosity"
+    summary = "Monaghan artificial viscosity Pi_ij (alpha, beta, varphi = eps h_ij)"
+    equations = "Eqns. 3-7"
+    needs = ("x", "v", "m", "h", "rho", "c")
+    provides = ("mu_max",)
+    accumulates = ("dvdt", "dedt")
+    PARAMS = {
+        "alpha": Param(float, 1.0, lambda a: a >= 0, "must be >= 0", "linear (bulk) viscosity alpha_Pi"),
+        "beta": Param(float, 1.0, lambda b: b >= 0, "must be >= 0", "quadratic (von Neumann-Richtmyer) beta_Pi"),
+        "eps": Param(float, 0.1, lambda e: e > 0, "must be > 0", "varphi = eps * h_ij keeps phi finite"),
+    }
+
+    def signal_speed(self, state):
+        """Extra signal speed for the time step, 1.2 (alpha c_i + beta max_j |phi_ij|) (Monaghan 1992)."""
+        return 1.2 * (self.alpha * state["c"] + self.beta * state["mu_max"])
+
+    def compute(self, state, nbrs, ctx):
+        monaghan_viscosity(state["x"], state["v"], state["m"], state["h"], state["rho"], state["c"],
+                           nbrs, ctx.kernel, ctx.dim, self.alpha, self.beta, self.eps,
+                           state["dvdt"], state["dedt"], state["mu_max"])

@@ -1,0 +1,935 @@
+"""The effect engine: a scene declares its physics, the engine runs exactly that.
+
+A :class:`Scene` is a plain declaration — particles, a list of effects with
+their parameters, an integrator and a time control. :meth:`Scene.plan` checks
+it before any step: every field an effect needs must be carried by the
+particles or provided by an earlier effect, otherwise the scene is refused
+with a message naming the missing piece and the effect that would provide
+it. The engine then allocates only the fields that the particles carry or an
+effect provides, builds a neighbour list only if an effect uses one, and
+times every effect and the neighbour search separately.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sphcourse.solver.effects import FIELDS, PROVIDERS, Context, Effect, make_effect
+from sphcourse.solver.integrators import get_integrator
+from sphcourse.solver.kernels import get_kernel
+from sphcourse.solver.neighbours import SEARCHES, as_positions, neighbour_lists
+from sphcourse.solver._jit import PARALLEL_MIN_STREAM, jit, pick, prange, serial_and_parallel
+
+__all__ = ["Particles", "TimeControl", "Snapshots", "Scene", "SceneError", "SimulationUnstable",
+           "RunResult", "run", "Checkpoints", "save_checkpoint", "load_checkpoint", "latest_checkpoint"]
+
+PARTICLE_FIELDS = ("x", "v", "m", "h", "e")
+
+
+class SceneError(ValueError):
+    """A scene that cannot run: missing fields, bad parameters, unknown names."""
+
+
+class SimulationUnstable(RuntimeError):
+    """A run produced a non-physical state; raised at the first bad step.
+
+    Attributes
+    ----------
+    step, t : int, float
+        The step that went bad and the time it would have reached.
+    quantity : str
+        The offending field.
+    particles : list of int
+        Indices of (up to 10 of) the offending particles.
+    last_good : dict
+        Copy of the state before the bad step.
+    cause : str
+        The most likely cause, with a suggestion.
+    """
+
+    def __init__(self, step, t, quantity, particles, problem, cause, last_good):
+        self.step, self.t, self.quantity, self.problem = step, t, quantity, problem
+        self.particles, self.cause, self.last_good = list(particles), cause, last_good
+        shown = ", ".join(map(str, self.particles[:10]))
+        super().__init__(f"simulation unstable at step {step} (t = {t:.6g}): {quantity} {problem} "
+                         f"for particle(s) {shown}. Likely cause: {cause}")
+
+
+class Particles:
+    """Initial particle data: positions, velocities, masses, smoothing lengths, internal energy.
+
+    Parameters
+    ----------
+    x : array_like (N,) or (N, d)
+    v : array_like, same shape as x (default zeros)
+    m : float or array_like (N,)
+    h : float or array_like (N,)
+    e : float or array_like (N,), optional
+        Specific internal energy; omit for a scene without thermodynamics.
+    """
+
+    def __init__(self, x, m, h, v=None, e=None):
+        try:
+            x = as_positions(x)
+        except (TypeError, ValueError) as exc:
+            raise SceneError(f"particle positions x: {exc}") from None
+        n, d = x.shape
+        if n == 0:
+            raise SceneError("a scene needs at least one particle (N = 0)")
+        try:
+            v = np.zeros_like(x) if v is None else np.asarray(v, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise SceneError(f"particle velocities v must be numbers, got {v!r}") from None
+        if v.shape != x.shape and v.size == x.size:
+            v = v.reshape(x.shape)
+        if v.shape != x.shape:
+            raise SceneError(f"velocities have shape {v.shape}, positions {x.shape}")
+        self.fields = {"x": x.copy(), "v": np.ascontiguousarray(v, dtype=np.float64).copy()}
+        for name, value in (("m", m), ("h", h), ("e", e)):
+            if value is None:
+                continue
+            try:
+                arr = np.ascontiguousarray(np.broadcast_to(np.asarray(value, dtype=np.float64), (n,))).copy()
+            except (TypeError, ValueError):
+                raise SceneError(f"particle field {name!r} must be a number or {n} numbers (one per "
+                                 f"particle), got {np.shape(value) if np.ndim(value) else repr(value)}") from None
+            if not np.all(np.isfinite(arr)):
+                raise SceneError(f"particle field {name!r} contains NaN or inf")
+            if name in ("m", "h") and np.any(arr <= 0):
+                raise SceneError(f"particle field {name!r} must be positive")
+            if name == "e" and np.any(arr < 0):
+                raise SceneError("particle field 'e' (internal energy) must be non-negative")
+            self.fields[name] = arr
+        if not np.all(np.isfinite(self.fields["v"])):
+            raise SceneError("particle field 'v' contains NaN or inf")
+
+    @property
+    def n(self):
+        return self.fields["x"].shape[0]
+
+    @property
+    def dim(self):
+        return self.fields["x"].shape[1]
+
+
+@dataclass
+class TimeControl:
+    """When to stop and how large a step to take.
+
+    Fixed steps: give ``dt`` and either ``n_steps`` or ``t_end``. Adaptive steps:
+    give ``cfl`` (the Courant number, e.g. 0.3) and ``t_end``; the step is then
+    ``cfl * min_i h_i / v_sig,i`` (v_sig = c plus the viscosity's signal speed; only
+    in scenes with a sound speed), limited also by the acceleration and softening
+    criterion ``cfl * min_i sqrt(h_i / |a_i|)``, by the energy criterion
+    ``cfl * min_i e_i / |de_i/dt|`` (cooling particles) and by ``dt_max``; the last step is
+    shortened to end exactly at ``t_end``. The run summary counts which limit set
+    each step.
+    """
+
+    dt: float | None = None
+    n_steps: int | None = None
+    t_end: float | None = None
+    cfl: float | None = None
+    dt_max: float | None = None
+    #: stop early once E_kin < stop_kinetic_fraction * |E_pot| (after t >= stop_after)
+    stop_kinetic_fraction: float | None = None
+    stop_after: float = 0.0
+
+    def __post_init__(self):
+        def positive(name, val, kind=float):
+            if val is None:
+                return None
+            if isinstance(val, bool) or not isinstance(val, (int, float, np.integer, np.floating)):
+                raise SceneError(f"time control: {name} must be a number, got {val!r}")
+            if kind is int and float(val) != int(val):
+                raise SceneError(f"time control: {name} must be an integer, got {val!r}")
+            val = kind(val)
+            if not (val > 0 and math.isfinite(val)):
+                raise SceneError(f"time control: {name} must be positive and finite, got {val!r}")
+            return val
+
+        self.dt = positive("dt", self.dt)
+        self.n_steps = positive("n_steps", self.n_steps, int)
+        self.t_end = positive("t_end", self.t_end)
+        self.cfl = positive("cfl", self.cfl)
+        self.dt_max = positive("dt_max", self.dt_max)
+        self.stop_kinetic_fraction = positive("stop_kinetic_fraction", self.stop_kinetic_fraction)
+        if isinstance(self.stop_after, bool) or not (
+                isinstance(self.stop_after, (int, float, np.integer, np.floating))
+                and math.isfinite(self.stop_after) and self.stop_after >= 0):
+            raise SceneError(f"time control: stop_after must be a number >= 0, got {self.stop_after!r}")
+        if self.cfl is not None:
+            if self.dt is not None:
+                raise SceneError("time control: give either a fixed dt or a cfl number, not both")
+            if self.t_end is None:
+                raise SceneError("time control: an adaptive (cfl) time step needs t_end")
+        else:
+            if self.dt is None:
+                raise SceneError("time control: give a fixed dt (with n_steps or t_end) or a cfl number")
+            if (self.n_steps is None) == (self.t_end is None):
+                raise SceneError("time control: with a fixed dt give exactly one of n_steps and t_end")
+
+    @property
+    def adaptive(self):
+        return self.cfl is not None
+
+    def describe(self):
+        return {k: getattr(self, k) for k in ("dt", "n_steps", "t_end", "cfl", "dt_max",
+                                                "stop_kinetic_fraction", "stop_after")
+                if getattr(self, k) is not None and getattr(self, k) != 0.0}
+
+
+@dataclass
+class Snapshots:
+    """Which states a run keeps in memory: every ``every``-th step (and the first and last).
+
+    ``fields`` are copied into ``RunResult.snapshots`` as a list of dicts with a key ``t``.
+    """
+
+    every: int = 1
+    fields: tuple = ("x", "v", "rho", "p", "e")
+
+    def __post_init__(self):
+        if isinstance(self.every, bool) or not isinstance(self.every, (int, np.integer)) or self.every < 1:
+            raise SceneError(f"snapshots: every must be a positive integer, got {self.every!r}")
+        unknown = [f for f in self.fields if f not in FIELDS]
+        if unknown:
+            raise SceneError(f"snapshots: unknown field(s) {unknown}; known: {', '.join(FIELDS)}")
+
+
+@dataclass
+class Plan:
+    """What the engine will do for a scene, worked out before the first step."""
+
+    fields: list
+    derivative_fields: list
+    evolve_e: bool
+    uses_neighbours: bool
+    search_radius_factor: float
+    #: index of the first effect that uses the lists (they are built just before it)
+    first_list_at: int = 0
+    #: effect indices before which the lists are rebuilt because h changed
+    rebuild_before: tuple = ()
+
+
+class Scene:
+    """A simulation declared as data.
+
+    Parameters
+    ----------
+    name : str
+    particles : Particles
+    effects : list of Effect or (name, params) or name
+        Evaluated in this order each time the derivatives are needed.
+    time : TimeControl
+    integrator : str
+        Entry of :data:`sphcourse.solver.integrators.INTEGRATORS`.
+    kernel : str
+        Entry of :data:`sphcourse.solver.kernels.KERNELS`, shared by all effects.
+    neighbours : str
+        Entry of :data:`sphcourse.solver.neighbours.SEARCHES`.
+    description : str
+    exact : callable, optional
+        ``exact(x, t)`` returning a reference solution (fields rho, u, p, e) where one exists.
+    window : tuple, optional
+        (x_min, x_max) where the reference solution is compared.
+    outputs : Snapshots, optional
+        States to keep during the run (none by default: only the final state).
+    neighbour_skin : float
+        Verlet skin s >= 0: the neighbour lists are built with (1 + s) times the kernel
+        radius and reused until a particle has moved more than s * support * min(h) / 4
+        or an h has grown by more than s / 2 (then every needed pair is still in the
+        lists). 0 (the default) rebuilds them at every evaluation.
+    """
+
+    def __init__(self, name, particles, effects, time, integrator="leapfrog", kernel="cubic",
+                 neighbours="cell", description="", exact=None, window=None, meta=None,
+                 outputs=None, neighbour_skin=0.0):
+        self.name = name
+        self.particles = particles
+        self.effects = [self._as_effect(e) for e in effects]
+        self.time = time
+        if not isinstance(time, TimeControl):
+            raise SceneError("time must be a TimeControl")
+        self.integrator = integrator
+        try:
+            get_integrator(integrator)
+            self.kernel = get_kernel(kernel)
+        except ValueError as exc:
+            raise SceneError(str(exc)) from None
+        if neighbours not in SEARCHES:
+            raise SceneError(f"unknown neighbour search {neighbours!r}; known: {', '.join(sorted(SEARCHES))}")
+        self.neighbours = neighbours
+        if isinstance(neighbour_skin, bool) or not isinstance(neighbour_skin, (int, float)) \
+                or not 0 <= neighbour_skin <= 2:
+            raise SceneError(f"neighbour_skin must be a number in [0, 2], got {neighbour_skin!r}")
+        self.neighbour_skin = float(neighbour_skin)
+        self.description = description
+        self.exact = exact
+        self.window = window
+        self.meta = dict(meta or {})
+        if outputs is not None and not isinstance(outputs, Snapshots):
+            raise SceneError("outputs must be a Snapshots declaration")
+        self.outputs = outputs
+
+    @staticmethod
+    def _as_effect(spec):
+        if isinstance(spec, Effect):
+            return spec
+        try:
+            if isinstance(spec, str):
+                return make_effect(spec)
+            if not (isinstance(spec, (tuple, list)) and len(spec) == 2 and isinstance(spec[1], dict)):
+                raise SceneError(f"an effect is declared as an Effect, a name or (name, {{params}}), "
+                                 f"got {spec!r}")
+            name, params = spec
+            return make_effect(name, **params)
+        except (TypeError, ValueError) as exc:
+            raise SceneError(str(exc)) from None
+
+    def plan(self):
+        """Check the scene and return its :class:`Plan`; raise :class:`SceneError` if it cannot run."""
+        available = {f for f in PARTICLE_FIELDS if f in self.particles.fields}
+        fields = sorted(available)
+        seen = set()
+        derivs = []
+        for eff in self.effects:
+            if eff.name in seen:
+                raise SceneError(f"effect {eff.name!r} is declared twice")
+            seen.add(eff.name)
+            for f in eff.needs:
+                if f not in available:
+                    hint = PROVIDERS.get(f)
+                    if f == "e":
+                        fix = "give the particles an internal energy e"
+                    elif hint:
+                        fix = f"add {' or '.join(repr(h) for h in hint)} before it"
+                    else:
+                        fix = "no registered effect provides it"
+                    raise SceneError(
+                        f"scene {self.name!r}: effect {eff.name!r} needs field {f!r} "
+                        f"({FIELDS[f][1]}), which neither the particles nor an earlier effect "
+                        f"provide; {fix}")
+            for f in eff.provides:
+                if f not in available:
+                    available.add(f)
+                    fields.append(f)
+            for f in eff.accumulates:
+                if f not in derivs:
+                    derivs.append(f)
+        if "dvdt" not in derivs:
+            raise SceneError(f"scene {self.name!r}: no effect produces an acceleration 'dvdt' for the "
+                             f"integrator; add 'pressure_force' (or another force)")
+        evolve_e = "dedt" in derivs
+        if evolve_e and "e" not in available:
+            raise SceneError(f"scene {self.name!r}: an effect heats the gas (dedt) but the particles "
+                             "carry no internal energy 'e'")
+        if self.outputs is not None:
+            missing = [f for f in self.outputs.fields if f not in available and f not in derivs]
+            if missing:
+                raise SceneError(f"scene {self.name!r}: snapshots ask for field(s) {missing} that "
+                                 "nothing in the scene provides")
+        uses = any(e.uses_neighbours for e in self.effects)
+        # lists are built before the first effect that uses them, and rebuilt before a
+        # user that follows an effect changing h
+        first = next((k for k, e in enumerate(self.effects) if e.uses_neighbours), len(self.effects))
+        rebuild, stale = [], False
+        for k, e in enumerate(self.effects):
+            if k > first and e.uses_neighbours and stale:
+                rebuild.append(k)
+                stale = False
+            if k >= first and "h" in e.provides:
+                stale = True
+        return Plan(fields=fields, derivative_fields=derivs, evolve_e=evolve_e,
+                    uses_neighbours=uses, search_radius_factor=self.kernel.support,
+                    first_list_at=first, rebuild_before=tuple(rebuild))
+
+    def describe(self):
+        return {
+            "name": self.name,
+            "description": self.description,
+            "n_particles": self.particles.n,
+            "dim": self.particles.dim,
+            "kernel": self.kernel.name,
+            "neighbour_search": self.neighbours,
+            **({"neighbour_skin": self.neighbour_skin} if self.neighbour_skin else {}),
+            "integrator": self.integrator,
+            "time": self.time.describe(),
+            "effects": [e.describe() for e in self.effects],
+            **({"meta": self.meta} if self.meta else {}),
+        }
+
+
+@dataclass
+class RunResult:
+    """What a run returns: the final state, history, timings and diagnostics."""
+
+    scene: Scene
+    state: dict
+    t: float
+    steps: int
+    dts: np.ndarray
+    history: dict
+    timings: dict
+    wall_time: float
+    allocated: list = field(default_factory=list)
+    snapshots: list = field(default_factory=list)
+    #: adaptive runs: how many steps each limit set ("courant", "acceleration", "dt_max")
+    dt_limited_by: dict = field(default_factory=dict)
+    #: (lists built, lists used): with a Verlet skin the first is smaller
+    neighbour_builds: tuple = (0, 0)
+    #: why the run ended early (stop rule), or None if it ran to its end
+    stopped_by: str | None = None
+
+    def energy_drift(self):
+        e = self.history["E_total"]
+        return float((e[-1] - e[0]) / abs(e[0])) if e[0] != 0 else float(e[-1] - e[0])
+
+    def diagnostics(self):
+        h = self.history
+        return {
+            "mass_initial": float(h["mass"][0]), "mass_final": float(h["mass"][-1]),
+            "momentum_initial": h["momentum"][0].tolist(), "momentum_final": h["momentum"][-1].tolist(),
+            "momentum_change_max": float(np.max(np.abs(h["momentum"] - h["momentum"][0]))),
+            "E_kinetic_final": float(h["E_kinetic"][-1]), "E_internal_final": float(h["E_internal"][-1]),
+            "E_potential_final": float(h["E_potential"][-1]),
+            "angular_momentum_initial": h["angular_momentum"][0].tolist(),
+            "angular_momentum_final": h["angular_momentum"][-1].tolist(),
+            "E_total_initial": float(h["E_total"][0]), "E_total_final": float(h["E_total"][-1]),
+            "energy_drift_relative": self.energy_drift(),
+        }
+
+    def summary(self):
+        return {
+            "scene": self.scene.describe(),
+            "t_final": self.t,
+            "steps": self.steps,
+            "dt_min": float(self.dts.min()) if self.dts.size else None,
+            "dt_max": float(self.dts.max()) if self.dts.size else None,
+            **({"dt_limited_by": self.dt_limited_by} if self.dt_limited_by else {}),
+            "stopped_by": self.stopped_by or "end of time control",
+            "neighbour_lists_built": self.neighbour_builds[0],
+            "neighbour_lists_used": self.neighbour_builds[1],
+            "fields_allocated": self.allocated,
+            "wall_time_s": self.wall_time,
+            "wall_time_per_part_s": self.timings,
+            "diagnostics": self.diagnostics(),
+            **({"effect_reports": reports} if (reports := {
+                e.name: e.report() for e in self.scene.effects if hasattr(e, "report")}) else {}),
+        }
+
+
+#: particles per partial sum of the run's bookkeeping (the totals and the state checks):
+#: fixed, so the totals are the same for any number of threads (parallel from
+#: PARALLEL_MIN_STREAM particles on)
+_BOOK_BLOCK = 4096
+#: particles summed plainly before their sum enters the compensated sum: 16 terms add an
+#: error of a few ulp of their own sum, far below what compensation guards against
+_GROUP = 16
+
+
+@jit(inline="always")
+def _neumaier_add(s, c, q, val):
+    """s[q] += val with Neumaier's compensation collected in c[q]."""
+    t = s[q] + val
+    if abs(s[q]) >= abs(val):
+        c[q] += (s[q] - t) + val
+    else:
+        c[q] += (val - t) + s[q]
+    s[q] = t
+
+
+def _conserved_sums(m, x, v, e, phi, use_e, use_phi):
+    """Mass, kinetic, internal and potential energy, momentum and angular momentum, summed
+    with Neumaier's compensation (more accurate than numpy's pairwise sums).
+
+    Groups of :data:`_GROUP` particles are summed plainly and the group sums compensated;
+    the particles are taken in fixed blocks of :data:`_BOOK_BLOCK` (in parallel), whose
+    compensated sums are then added in block order: the result does not depend on the
+    number of threads.
+    """
+    n, d = x.shape
+    na = 3 if d == 3 else (1 if d == 2 else 0)
+    nq = 4 + d + na                      # mass, ek, ei, ep, momentum[d], angular momentum
+    nb = (n + _BOOK_BLOCK - 1) // _BOOK_BLOCK
+    part = np.zeros((nb, 2, nq))         # per block: the sums and their compensations
+    for b in prange(nb):
+        s = part[b, 0]
+        c = part[b, 1]
+        g = np.zeros(nq)                 # the current group's plain sums
+        i1 = min(n, (b + 1) * _BOOK_BLOCK)
+        for g0 in range(b * _BOOK_BLOCK, i1, _GROUP):
+            g[:] = 0.0
+            for i in range(g0, min(i1, g0 + _GROUP)):
+                mi = m[i]
+                g[0] += mi
+                v2 = 0.0
+                for k in range(d):
+                    v2 += v[i, k] * v[i, k]
+                    g[4 + k] += mi * v[i, k]
+                g[1] += 0.5 * mi * v2
+                if use_e:
+                    g[2] += mi * e[i]
+                if use_phi:
+                    g[3] += 0.5 * mi * phi[i]
+                if d == 3:
+                    g[7] += mi * (x[i, 1] * v[i, 2] - x[i, 2] * v[i, 1])
+                    g[8] += mi * (x[i, 2] * v[i, 0] - x[i, 0] * v[i, 2])
+                    g[9] += mi * (x[i, 0] * v[i, 1] - x[i, 1] * v[i, 0])
+                elif d == 2:
+                    g[6] += mi * (x[i, 0] * v[i, 1] - x[i, 1] * v[i, 0])
+            for q in range(nq):
+                _neumaier_add(s, c, q, g[q])
+    tot = np.zeros(nq)
+    comp = np.zeros(nq)
+    for b in range(nb):
+        for q in range(nq):
+            _neumaier_add(tot, comp, q, part[b, 0, q])
+            _neumaier_add(tot, comp, q, part[b, 1, q])
+    return tot + comp
+
+
+_conserved_sums_serial, _conserved_sums_parallel = serial_and_parallel(_conserved_sums)
+
+
+def _conserved(state, evolve_e):
+    """Total mass, momentum, kinetic, internal and potential energy, angular momentum."""
+    m, x, v = state["m"], state["x"], state["v"]
+    d = x.shape[1]
+    e = state["e"] if evolve_e else m
+    phi = state.get("phi", m)
+    tot = pick(_conserved_sums_serial, _conserved_sums_parallel, m.size, PARALLEL_MIN_STREAM)(
+        m, x, v, e, phi, bool(evolve_e), "phi" in state)
+    ang = tot[4 + d:].copy()
+    return float(tot[0]), tot[4:4 + d].copy(), float(tot[1]), float(tot[2]), float(tot[3]), ang
+
+
+def _signal_speed(state, scene):
+    """Per particle: the sound speed plus every effect's extra signal speed (viscosity)."""
+    vsig = state["c"].copy()
+    for eff in scene.effects:
+        extra = getattr(eff, "signal_speed", None)
+        if extra is not None:
+            vsig += extra(state)
+    return vsig
+
+
+def _dt_limits(state, scene, cfl):
+    """The three time-step limits: Courant, acceleration/softening and energy.
+
+    ``cfl * min_i h_i / v_sig,i`` with v_sig = c plus the viscosity's signal speed
+    (only where the scene has a sound speed); ``cfl * min_i sqrt(h_i / |a_i|)``:
+    a particle must not move more than a fraction of its smoothing length (which is
+    also the gravitational softening length) under its acceleration in one step;
+    and, where internal energy is evolved, ``cfl * min_i e_i / |de_i/dt|`` over the
+    cooling particles (de/dt < 0): no particle may lose more than a fraction ``cfl``
+    of its internal energy in one step. Without that limit the expanding, cold
+    surface of a planet after an impact overshoots to negative e.
+    """
+    h = state["h"]
+    dt_c = np.inf
+    if "c" in state:
+        vsig = _signal_speed(state, scene)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dt_c = float(np.min(h / vsig)) if np.any(vsig > 0) else np.inf
+    amag = np.sqrt(np.sum(state["dvdt"] ** 2, axis=1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dt_f = float(np.min(np.sqrt(h / amag))) if np.any(amag > 0) else np.inf
+    dt_e = np.inf
+    if "dedt" in state and "e" in state:
+        cooling = state["dedt"] < 0
+        if np.any(cooling):
+            dt_e = float(np.min(state["e"][cooling] / -state["dedt"][cooling]))
+    return cfl * dt_c, cfl * dt_f, cfl * dt_e
+
+
+#: an adaptive step below this fraction of t_end stops the run (the step has collapsed)
+DT_COLLAPSE = 1e-9
+
+
+def _collapsed(state, scene, step, t, dt):
+    """SimulationUnstable for a collapsed adaptive time step, naming the limit and particle."""
+    limits = _dt_limits(state, scene, 1.0)
+    kind = int(np.argmin(limits))
+    h = state["h"]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if kind == 0:
+            vsig = _signal_speed(state, scene)
+            i = int(np.argmin(h / vsig))
+            why = (f"the Courant limit h/v_sig of particle {i} (h = {h[i]:.3g}, v_sig = {vsig[i]:.3g}): "
+                   "a particle's smoothing length shrank or its signal speed blew up")
+        elif kind == 1:
+            a = np.sqrt(np.sum(state["dvdt"] ** 2, axis=1))
+            i = int(np.argmin(np.sqrt(h / a)))
+            why = (f"the acceleration limit sqrt(h/|a|) of particle {i} (|a| = {a[i]:.3g}): "
+                   "a close encounter or a force that diverges")
+        else:
+            e, de = state["e"], state["dedt"]
+            ratio = np.where(de < 0, e / np.where(de < 0, -de, 1.0), np.inf)
+            i = int(np.argmin(ratio))
+            why = (f"the energy limit e/|de/dt| of particle {i} (e = {e[i]:.3g}, de/dt = {de[i]:.3g}): "
+                   "its internal energy is driven towards zero faster than it can be followed; with "
+                   "the symmetric energy equation (manual Eqn. 2) a cold particle next to hot ones "
+                   "can be cooled below zero: use pressure_force(energy_form='asymmetric')")
+    return SimulationUnstable(step, t, "dt", [i], f"collapsed to {dt:.3g} (t_end = {scene.time.t_end:.3g})",
+                              f"the time step is set by {why}", dict(state))
+
+
+def _cfl_dt(state, scene, cfl):
+    return min(_dt_limits(state, scene, cfl))
+
+
+_EXPONENT = np.uint64(0x7FF0000000000000)     # all exponent bits set: inf or NaN
+_SIGN = np.uint64(0x8000000000000000)
+
+
+def _all_good(a, floor):
+    """True if every value of the float64 array ``a`` (1-D) is finite and (floor 1: > 0;
+    floor 2: >= 0; 0: any).
+
+    Tested on the bit patterns: inf and NaN have every exponent bit set; a number is < 0
+    if its sign bit is set and it is not -0.0, and <= 0 also if it is +0.0. Integer tests
+    or-ed together vectorise (a float test with an early exit does not): several times
+    faster, and this runs on every field after every step. In blocks, in parallel.
+    """
+    u = a.view(np.uint64)
+    nb = (u.size + _BOOK_BLOCK - 1) // _BOOK_BLOCK
+    ok = np.ones(nb, np.bool_)
+    for b in prange(nb):
+        bad = False
+        for k in range(b * _BOOK_BLOCK, min(u.size, (b + 1) * _BOOK_BLOCK)):
+            w = u[k]
+            bad |= (w & _EXPONENT) == _EXPONENT
+            if floor == 1:
+                bad |= (w >= _SIGN) | (w == 0)
+            elif floor == 2:
+                bad |= w > _SIGN
+        ok[b] = not bad
+    for b in range(nb):
+        if not ok[b]:
+            return False
+    return True
+
+
+_all_good_serial, _all_good_parallel = serial_and_parallel(_all_good)
+
+
+def _check_state(state, plan, step, t, last_good, scene, dt):
+    for name in plan.fields + plan.derivative_fields:
+        arr = state[name]
+        floor = 1 if name == "rho" else (2 if name == "e" else 0)
+        if arr.dtype == np.float64 and arr.flags.c_contiguous:
+            good = pick(_all_good_serial, _all_good_parallel, arr.shape[0], PARALLEL_MIN_STREAM)
+            if good(arr.reshape(-1), floor):
+                continue                 # the fast path: one pass, no temporaries
+        elif np.all(np.isfinite(arr)) and (floor == 0 or np.all(arr > 0 if floor == 1 else arr >= 0)):
+            continue                     # another type or layout: numpy's tests
+        bad = ~np.isfinite(arr)
+        if bad.ndim > 1:
+            bad = bad.any(axis=1)
+        problem = "is NaN or inf"
+        if not bad.any() and name in ("rho", "e"):
+            bad = arr <= 0 if name == "rho" else arr < 0
+            problem = "is not positive" if name == "rho" else "is negative"
+        if bad.any():
+            idx = np.flatnonzero(bad)
+            cause = "the state became non-physical."
+            if not scene.time.adaptive and "c" in last_good:
+                limit = _cfl_dt(last_good, scene, 1.0)
+                if dt > 0.5 * limit:
+                    cause = (f"time step dt = {dt:.3g} is {dt / limit:.2g} x the CFL limit "
+                             f"h/v_sig = {limit:.3g} of the last good state; use a smaller dt or "
+                             "TimeControl(cfl=0.3, t_end=...)")
+            if cause.startswith("the state") and name in ("rho", "e"):
+                cause = ("particles interpenetrated or expanded into vacuum without enough "
+                         "viscosity; try artificial viscosity or a smaller time step")
+            raise SimulationUnstable(step, t, name, idx.tolist(), problem, cause, last_good)
+
+
+@dataclass
+class Checkpoints:
+    """Write the whole run state every ``every`` steps to ``directory/checkpoint_SSSSSSS.npz``.
+
+    A checkpoint holds every allocated field (derivatives included), the step and
+    time, the history so far, the time steps, the in-memory snapshots and (with a
+    Verlet skin) where the neighbour lists were built, so ``run(scene,
+    resume=path)`` continues exactly where the run was. Files are written
+    atomically (temporary name, then rename): an interrupted write leaves the
+    previous checkpoint intact.
+    """
+
+    directory: object
+    every: int = 100
+
+    def __post_init__(self):
+        from pathlib import Path
+
+        if isinstance(self.every, bool) or not isinstance(self.every, (int, np.integer)) or self.every < 1:
+            raise SceneError(f"checkpoints: every must be a positive integer, got {self.every!r}")
+        self.directory = Path(self.directory)
+
+    def path(self, step):
+        return self.directory / f"checkpoint_{step:07d}.npz"
+
+
+def latest_checkpoint(directory):
+    """The checkpoint with the highest step number in ``directory``, or None."""
+    from pathlib import Path
+
+    found = sorted(Path(directory).glob("checkpoint_*.npz"))
+    return found[-1] if found else None
+
+
+def _scene_key(scene):
+    import json
+
+    return json.dumps(scene.describe(), sort_keys=True, default=repr)
+
+
+def save_checkpoint(path, scene, *, step, t, state, history, dts, limiter, snapshots=(), lists=None):
+    """Write a checkpoint file (see :class:`Checkpoints`); returns its path."""
+    import json
+    import os
+    from pathlib import Path
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {f"state/{k}": v for k, v in state.items()}
+    arrays.update({f"history/{k}": np.array(v) for k, v in history.items()})
+    arrays["dts"] = np.array(dts, dtype=np.float64)
+    for i, snap in enumerate(snapshots):
+        arrays.update({f"snap/{i}/{k}": np.asarray(v) for k, v in snap.items()})
+    if lists is not None:
+        arrays["lists/x"], arrays["lists/h"] = lists
+    meta = {"step": int(step), "t": float(t).hex(), "limiter": limiter, "n_snapshots": len(snapshots),
+            "scene": _scene_key(scene), "format": 1}
+    arrays["meta"] = np.array(json.dumps(meta))
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "wb") as fh:
+        np.savez(fh, **arrays)
+    os.replace(tmp, path)
+    return path
+
+
+def load_checkpoint(path, scene=None):
+    """Read a checkpoint; with ``scene``, refuse one written by a different scene.
+
+    Returns a dict with ``step``, ``t``, ``state``, ``history``, ``dts``,
+    ``limiter``, ``snapshots`` and ``lists`` (None without a Verlet skin).
+    """
+    import json
+
+    with np.load(path, allow_pickle=False) as z:
+        meta = json.loads(str(z["meta"]))
+        if scene is not None and meta["scene"] != _scene_key(scene):
+            raise SceneError(f"checkpoint {path} was written by a different scene (or other settings) "
+                             f"than {scene.name!r}; resume with the settings of the interrupted run")
+        out = {"step": meta["step"], "t": float.fromhex(meta["t"]), "limiter": meta["limiter"],
+               "state": {}, "history": {}, "snapshots": [{} for _ in range(meta["n_snapshots"])],
+               "dts": z["dts"].copy(), "lists": None}
+        for key in z.files:
+            parts = key.split("/")
+            if parts[0] == "state":
+                out["state"][parts[1]] = z[key].copy()
+            elif parts[0] == "history":
+                out["history"][parts[1]] = list(z[key].copy())
+            elif parts[0] == "snap":
+                val = z[key]
+                out["snapshots"][int(parts[1])][parts[2]] = float(val) if parts[2] == "t" else val.copy()
+        if "lists/x" in z.files:
+            out["lists"] = (z["lists/x"].copy(), z["lists/h"].copy())
+    return out
+
+
+def run(scene, check=True, progress=None, checkpoints=None, resume=None):
+    """Run a :class:`Scene` to its end and return a :class:`RunResult`.
+
+    Parameters
+    ----------
+    scene : Scene
+    check : bool
+        Check every step for NaN/inf, non-positive density and negative internal
+        energy; on the first bad step raise :class:`SimulationUnstable` with the
+        last good state attached.
+    progress : callable, optional
+        Called as ``progress(step, t)`` after every step (the CLI's progress bar).
+    checkpoints : Checkpoints, optional
+        Write the whole run state to disk every ``checkpoints.every`` steps.
+    resume : str or Path, optional
+        A checkpoint file written by an earlier run of the *same* scene: the run
+        continues from it and ends exactly as the uninterrupted run would have
+        (bit for bit: the derivatives, the neighbour-list state, the history and
+        the step counter all come from the file). Timings and effect reports
+        cover only the resumed part.
+    """
+    plan = scene.plan()
+    n, d = scene.particles.n, scene.particles.dim
+    saved = load_checkpoint(resume, scene) if resume is not None else None
+    state = {}
+    for f in plan.fields:
+        if saved is not None:
+            state[f] = saved["state"][f]
+        elif f in scene.particles.fields:
+            state[f] = scene.particles.fields[f].copy()
+        else:
+            state[f] = np.zeros((n, d)) if FIELDS[f][0] == "vector" else np.zeros(n)
+    for f in plan.derivative_fields:
+        state[f] = saved["state"][f] if saved is not None else (
+            np.zeros((n, d)) if FIELDS[f][0] == "vector" else np.zeros(n))
+    ctx = Context(kernel=scene.kernel, dim=d)
+    step_fn = get_integrator(scene.integrator)
+    timings = {e.name: 0.0 for e in scene.effects}
+    if plan.uses_neighbours:
+        timings["neighbour_search"] = 0.0
+    timings["integrator"] = 0.0
+    spent = [0.0]     # time spent inside evaluate(), to separate the integrator's own share
+    skin = scene.neighbour_skin
+    lists = {"nbrs": None, "x": None, "h": None, "builds": 0, "uses": 0}
+
+    def neighbours():
+        """Current neighbour lists: rebuilt unless the skin still covers every needed pair."""
+        lists["uses"] += 1
+        if lists["nbrs"] is not None and skin > 0:
+            moved = float(np.max(np.abs(state["x"] - lists["x"]).sum(axis=1)))   # >= |dx|
+            if (moved <= 0.25 * skin * plan.search_radius_factor * float(lists["h"].min())
+                    and np.all(state["h"] <= (1 + 0.5 * skin) * lists["h"])):
+                return lists["nbrs"]
+        lists["nbrs"] = neighbour_lists(state["x"], state["h"] * (1 + skin),
+                                        plan.search_radius_factor, scene.neighbours)
+        if skin > 0:
+            lists["x"] = state["x"].copy()
+            lists["h"] = state["h"].copy()
+        lists["builds"] += 1
+        return lists["nbrs"]
+
+    def evaluate():
+        t_eval = time.perf_counter()
+        for f in plan.derivative_fields:
+            state[f][...] = 0.0
+        nbrs = None
+        for k, eff in enumerate(scene.effects):
+            if k == plan.first_list_at or k in plan.rebuild_before:   # first user, or h changed
+                t0 = time.perf_counter()
+                nbrs = neighbours()
+                timings["neighbour_search"] += time.perf_counter() - t0
+            t0 = time.perf_counter()
+            eff.compute(state, nbrs, ctx)
+            timings[eff.name] += time.perf_counter() - t0
+        spent[0] += time.perf_counter() - t_eval
+
+    hist = {"t": [], "mass": [], "momentum": [], "angular_momentum": [], "E_kinetic": [],
+            "E_internal": [], "E_potential": [], "E_total": []}
+
+    def record(t):
+        mass, mom, ek, ei, ep, ang = _conserved(state, plan.evolve_e)
+        hist["t"].append(t)
+        hist["mass"].append(mass)
+        hist["momentum"].append(mom)
+        hist["angular_momentum"].append(ang)
+        hist["E_kinetic"].append(ek)
+        hist["E_internal"].append(ei)
+        hist["E_potential"].append(ep)
+        hist["E_total"].append(ek + ei + ep)
+
+    wall0 = time.perf_counter()
+    snaps = []
+    keep = scene.outputs
+
+    def snapshot(t):
+        snaps.append({"t": t, **{f: state[f].copy() for f in keep.fields}})
+
+    tc = scene.time
+    limiter = {"courant": 0, "acceleration": 0, "energy": 0, "dt_max": 0}
+    stopped_by = None
+    if saved is None:
+        evaluate()
+        spent[0] = 0.0
+        if check:
+            _check_state(state, plan, 0, 0.0, {k: v.copy() for k, v in state.items()}, scene, 0.0)
+        t = 0.0
+        step = 0
+        record(t)
+        if keep is not None:
+            snapshot(t)
+        dts = []
+    else:
+        step, t = saved["step"], saved["t"]
+        for k in hist:
+            hist[k] = list(saved["history"][k])
+        dts = list(saved["dts"])
+        limiter.update(saved["limiter"])
+        snaps.extend(saved["snapshots"])
+        if saved["lists"] is not None and plan.uses_neighbours:
+            # the lists the uninterrupted run holds now: built at the saved positions
+            lists["x"], lists["h"] = saved["lists"]
+            lists["nbrs"] = neighbour_lists(lists["x"], lists["h"] * (1 + skin),
+                                            plan.search_radius_factor, scene.neighbours)
+
+    def write_checkpoint():
+        save_checkpoint(checkpoints.path(step), scene, step=step, t=t, state=state, history=hist,
+                        dts=dts, limiter=limiter, snapshots=snaps,
+                        lists=(lists["x"], lists["h"]) if skin > 0 and lists["x"] is not None else None)
+    good = {}
+    while True:
+        if tc.n_steps is not None:
+            if step >= tc.n_steps:
+                break
+            dt = tc.dt
+        else:
+            remaining = tc.t_end - t
+            if remaining <= 1e-12 * tc.t_end:
+                break
+            if tc.adaptive:
+                limits = _dt_limits(state, scene, tc.cfl)
+                k = int(np.argmin(limits))
+                dt = limits[k]
+                limiter[("courant", "acceleration", "energy")[k]] += 1
+            else:
+                dt = tc.dt
+            if tc.dt_max is not None and dt > tc.dt_max:
+                dt = tc.dt_max
+                if tc.adaptive:
+                    limiter["dt_max"] += 1
+            if dt >= remaining * (1 - 1e-9):
+                dt = remaining
+            if not (dt > 0 and math.isfinite(dt)) or (tc.adaptive and dt < DT_COLLAPSE * tc.t_end):
+                raise _collapsed(state, scene, step + 1, t, dt)
+        if check:        # the state before the step, in buffers reused from step to step
+            for k, val in state.items():
+                if k not in good or good[k].shape != val.shape:
+                    good[k] = np.empty_like(val)
+                np.copyto(good[k], val)
+        last_good = good if check else None
+        t0 = time.perf_counter()
+        step_fn(state, dt, evaluate, plan.evolve_e)
+        timings["integrator"] += time.perf_counter() - t0
+        step += 1
+        t = step * tc.dt if tc.n_steps is not None else t + dt
+        if check:
+            _check_state(state, plan, step, t, last_good, scene, dt)
+        dts.append(dt)
+        record(t)
+        if keep is not None and step % keep.every == 0:
+            snapshot(t)
+        if checkpoints is not None and step % checkpoints.every == 0:
+            write_checkpoint()
+        if progress is not None:
+            progress(step, t)
+        if tc.stop_kinetic_fraction is not None and t >= tc.stop_after and \
+                hist["E_kinetic"][-1] < tc.stop_kinetic_fraction * abs(hist["E_potential"][-1]):
+            stopped_by = (f"E_kin / |E_pot| = {hist['E_kinetic'][-1] / abs(hist['E_potential'][-1]):.2e}"
+                          f" < {tc.stop_kinetic_fraction:g} at t = {t:.6g}")
+            break
+    if keep is not None and snaps[-1]["t"] != t:
+        snapshot(t)
+    wall = time.perf_counter() - wall0
+    # the integrator's time includes the evaluations it called; report its own share
+    timings["integrator"] = max(timings["integrator"] - spent[0], 0.0)
+    history = {k: np.array(v) for k, v in hist.items()}
+    return RunResult(scene=scene, state=state, t=t, steps=step, dts=np.array(dts), history=history,
+                     timings=timings, wall_time=wall, allocated=plan.fields + plan.derivative_fields,
+                     snapshots=snaps, dt_limited_by=limiter if tc.adaptive else {},
+                     neighbour_builds=(lists["builds"], lists["uses"]), stopped_by=stopped_by)

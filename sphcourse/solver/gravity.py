@@ -1,0 +1,858 @@
+r"""Softened self-gravity for Project 3 (the manual's Eqns. 11 and 12).
+
+Each SPH particle is a smeared-out lump of mass with the shape of the cubic
+spline kernel (support :math:`2h`, :math:`R = r/h`), so two particles do not
+attract with the point-mass law :math:`1/r^2` when they overlap. The
+softened radial derivative of the potential of a unit mass is the manual's
+Eqn. (11),
+
+.. math::
+
+    \frac{d\phi}{dr} = \begin{cases}
+      h^{-2}\left(\tfrac43 R - \tfrac65 R^3 + \tfrac12 R^4\right), & 0 \le R < 1,\\
+      h^{-2}\left(\tfrac83 R - 3R^2 + \tfrac65 R^3 - \tfrac16 R^4
+                 - \tfrac{1}{15R^2}\right), & 1 \le R < 2,\\
+      1/r^2, & R \ge 2,
+    \end{cases}
+
+and the potential whose derivative it is (zero at infinity) is
+
+.. math::
+
+    \phi = \begin{cases}
+      h^{-1}\left(\tfrac23 R^2 - \tfrac{3}{10} R^4 + \tfrac{1}{10} R^5 - \tfrac75\right), & 0 \le R < 1,\\
+      h^{-1}\left(\tfrac43 R^2 - R^3 + \tfrac{3}{10} R^4 - \tfrac{1}{30} R^5
+                 - \tfrac85 + \tfrac{1}{15R}\right), & 1 \le R < 2,\\
+      -1/r, & R \ge 2.
+    \end{cases}
+
+Both are continuous with a continuous slope at :math:`R = 1` and :math:`R = 2`;
+:math:`\phi` is exactly the potential of the 3-D cubic-spline density
+:math:`W = f(q)/(\pi h^3)` (:math:`\nabla^2\phi = 4\pi W`). The acceleration
+(Eqn. 12) symmetrises over the two smoothing lengths so that Newton's third
+law holds exactly for every pair:
+
+.. math::
+
+    \mathbf{a}_i = -\frac{G}{2}\sum_{j} m_j\,
+        \bigl[\phi'(r_{ij}, h_i) + \phi'(r_{ij}, h_j)\bigr]\,
+        \frac{\mathbf{x}_i - \mathbf{x}_j}{r_{ij}},
+    \qquad
+    \Phi_i = \frac{G}{2}\sum_{j \ne i} m_j\,
+        \bigl[\phi(r_{ij}, h_i) + \phi(r_{ij}, h_j)\bigr].
+
+**Self term.** :math:`\Phi_i` leaves out :math:`j = i` (a particle does not
+feel its own potential), so the total potential energy
+:math:`E_\mathrm{pot} = \tfrac12\sum_i m_i\Phi_i` is the sum over distinct
+pairs and tends to the continuum value as :math:`N` grows. (Keeping the
+:math:`j = i` term, :math:`\phi(0, h_i) = -7/(5h_i)`, would add
+:math:`-\tfrac{7}{10}\,G m_i^2/h_i` per particle to :math:`E_\mathrm{pot}`.) Particles sitting on top of
+each other (:math:`r = 0`, :math:`j \ne i`) exert no force on each other but do
+contribute :math:`\phi(0, h) = -7/(5h)` to the potential.
+
+Positions may be 1-, 2- or 3-D (shape ``(N, d)``): the law is always the
+3-D one, for particles that happen to lie on a line or in a plane.
+
+Two interchangeable methods sit in :data:`GRAVITY_METHODS`:
+
+``"brute"``
+    every pair, :math:`O(N^2)`, compiled with numba and parallel over
+    particles. Each particle sums over all others in index order, so the
+    result does not depend on the number of threads.
+``"tree"``
+    a Barnes–Hut tree (octree in 3-D) on flat arrays, :math:`O(N \log N)`.
+    A node is replaced by its monopole (total mass at the centre of mass)
+    only where *every* pair between it and the particle is in the Newtonian
+    regime, so the softened law is always summed exactly. ``theta = 0``
+    opens every node and gives the direct sum.
+
+:func:`gravity` is the entry point; :func:`gravity_numpy` is an independent
+numpy-broadcasting twin the tests compare against.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sphcourse.constants import G as G_SI
+from sphcourse.solver._jit import PARALLEL_MIN_N, jit, prange, serial_and_parallel
+from sphcourse.solver.neighbours import as_positions
+
+__all__ = ["GRAVITY_METHODS", "gravity", "brute_gravity", "tree_gravity",
+           "gravity_numpy", "softened_dphidr", "softened_phi", "potential_energy"]
+
+#: Newton's constant in SI units (m^3 kg^-1 s^-2).
+
+#: Pair interactions below which the serial twin of a kernel is used. The library's
+#: O(N) kernels switch at PARALLEL_MIN_N particles with a few dozen neighbours
+#: each; gravity does N (brute) or a few 10^3 (tree) interactions per particle,
+#: so the thread pool pays off at far fewer particles. Measured on the 2-core
+#: development machine (brute force): idle, 2 threads halve the time already at
+#: N = 300; busy, a parallel call has a floor of ~8 ms and breaks even near
+#: N = 2500. The switch at 2e6 pairs (N ~ 1400, ~15 ms of serial work) bounds
+#: the loss on a busy machine by about the work itself.
+_PARALLEL_MIN_WORK = 2_000_000
+
+#: Leaves of the tree hold at most this many particles (unless the depth cap is hit).
+_LEAF_SIZE = 8
+#: Depth cap of the tree: coincident or nearly coincident particles end up
+#: together in one leaf instead of splitting forever.
+_MAX_DEPTH = 48
+#: Particles of one group share one tree walk.
+_GROUP_SIZE = 32
+
+
+def _use_parallel(n_particles, work):
+    return n_particles >= PARALLEL_MIN_N or work >= _PARALLEL_MIN_WORK
+
+
+# --- the pair law (Eqn. 11), compiled ---------------------------------------------
+@jit(inline="always")
+def _dphidr_one(r, h):
+    """Softened dphi/dr of a unit mass at distance r (compiled, scalar)."""
+    R = r / h
+    if R >= 2.0:
+        return 1.0 / (r * r)
+    if R < 1.0:
+        R2 = R * R
+        return R * (4.0 / 3.0 + R2 * (-1.2 + 0.5 * R)) / (h * h)
+    return (R * (8.0 / 3.0 + R * (-3.0 + R * (1.2 - R / 6.0))) - 1.0 / (15.0 * R * R)) / (h * h)
+
+
+@jit(inline="always")
+def _phi_one(r, h):
+    """Softened potential phi of a unit mass at distance r (compiled, scalar)."""
+    R = r / h
+    if R >= 2.0:
+        return -1.0 / r
+    R2 = R * R
+    if R < 1.0:
+        return (R2 * (2.0 / 3.0 + R2 * (-0.3 + 0.1 * R)) - 1.4) / h
+    return (R2 * (4.0 / 3.0 + R * (-1.0 + R * (0.3 - R / 30.0))) - 1.6 + 1.0 / (15.0 * R)) / h
+
+
+@jit(inline="always")
+def _softened_pair(r2, hi, hj):
+    """Symmetrised force factor g = phi'_sym / r and potential phi_sym of one close pair.
+
+    For r = 0 the force factor is 0 (no force between coincident particles).
+    """
+    r = math.sqrt(r2)
+    p = 0.5 * (_phi_one(r, hi) + _phi_one(r, hj))
+    if r2 > 0.0:
+        g = 0.5 * (_dphidr_one(r, hi) + _dphidr_one(r, hj)) / r
+    else:
+        g = 0.0
+    return g, p
+
+
+@jit
+def _dphidr_array(r, h, out):
+    for k in range(r.size):
+        out[k] = _dphidr_one(r[k], h[k])
+
+
+@jit
+def _phi_array(r, h, out):
+    for k in range(r.size):
+        out[k] = _phi_one(r[k], h[k])
+
+
+def _radial_args(r, h):
+    r = np.asarray(r, dtype=np.float64)
+    h = np.asarray(h, dtype=np.float64)
+    if np.any(~(h > 0)) or np.any(~np.isfinite(h)):
+        raise ValueError("smoothing length h must be positive and finite")
+    if np.any(~(r >= 0)):
+        raise ValueError("distances r must be non-negative (and not NaN)")
+    rb, hb = np.broadcast_arrays(r, h)
+    return np.ascontiguousarray(rb).ravel(), np.ascontiguousarray(hb).ravel(), rb.shape
+
+
+def softened_dphidr(r, h):
+    r"""Softened radial derivative :math:`d\phi/dr` of a unit point mass, Eqn. (11).
+
+    Cubic-spline softening with support :math:`2h`; equal to :math:`1/r^2`
+    for :math:`r \ge 2h` and to 0 at :math:`r = 0`.
+
+    Parameters
+    ----------
+    r : array_like
+        Distances (>= 0).
+    h : float or array_like
+        Smoothing length(s), broadcast against ``r``.
+
+    Returns
+    -------
+    numpy.ndarray
+        :math:`d\phi/dr` with the broadcast shape of ``r`` and ``h``, in units
+        of 1/length² (multiply by :math:`G m` for an acceleration).
+    """
+    rr, hh, shape = _radial_args(r, h)
+    out = np.empty_like(rr)
+    _dphidr_array(rr, hh, out)
+    return out.reshape(shape)
+
+
+def softened_phi(r, h):
+    r"""Softened potential :math:`\phi(r, h)` of a unit point mass, the integral of Eqn. (11).
+
+    Normalised so that :math:`\phi = -1/r` for :math:`r \ge 2h`;
+    :math:`\phi(0, h) = -7/(5h)`.
+
+    Parameters
+    ----------
+    r : array_like
+        Distances (>= 0).
+    h : float or array_like
+        Smoothing length(s), broadcast against ``r``.
+
+    Returns
+    -------
+    numpy.ndarray
+        :math:`\phi` with the broadcast shape of ``r`` and ``h``, in units of
+        1/length (multiply by :math:`G m` for a potential).
+    """
+    rr, hh, shape = _radial_args(r, h)
+    out = np.empty_like(rr)
+    _phi_array(rr, hh, out)
+    return out.reshape(shape)
+
+
+# --- brute force ---------------------------------------------------------------------
+@jit
+def _brute_row(i, px, py, pz, m, h, h4, want_phi, acc, phi):
+    """Acceleration and potential of particle i: the sum over all j in index order."""
+    n = px.size
+    xi = px[i]
+    yi = py[i]
+    zi = pz[i]
+    hi = h[i]
+    h4i = h4[i]
+    ax = 0.0
+    ay = 0.0
+    az = 0.0
+    ph = 0.0
+    for j in range(n):
+        dx = xi - px[j]
+        dy = yi - py[j]
+        dz = zi - pz[j]
+        r2 = dx * dx + dy * dy + dz * dz
+        if r2 >= h4i and r2 >= h4[j]:
+            # Newtonian regime for both smoothing lengths: one sqrt, one divide
+            inv_r = 1.0 / math.sqrt(r2)
+            mr = m[j] * inv_r
+            f = mr * inv_r * inv_r
+            ax -= f * dx
+            ay -= f * dy
+            az -= f * dz
+            ph -= mr
+        elif j != i:
+            g, p = _softened_pair(r2, hi, h[j])
+            f = m[j] * g
+            ax -= f * dx
+            ay -= f * dy
+            az -= f * dz
+            ph += m[j] * p
+    acc[i, 0] = ax
+    acc[i, 1] = ay
+    acc[i, 2] = az
+    if want_phi:
+        phi[i] = ph
+
+
+def _brute(px, py, pz, m, h, h4, want_phi, acc, phi):
+    """Direct sum over all pairs, parallel over particles. The body is one compiled
+    function shared by the serial and the parallel twin (compiled once; the two
+    give bitwise the same numbers)."""
+    for i in prange(px.size):
+        _brute_row(i, px, py, pz, m, h, h4, want_phi, acc, phi)
+
+
+_brute_serial, _brute_parallel = serial_and_parallel(_brute)
+
+
+# --- Barnes–Hut tree -----------------------------------------------------------------
+@jit
+def _build_tree_capped(px, py, pz, leaf_size, max_depth, cap):
+    """Build a 2^d-tree (octree in 3-D) over the particles; flat arrays, pre-order.
+
+    Returns ``order`` (particle indices in tree order: the particles of node k
+    are ``order[start[k]:end[k]]``), the node ranges, each node's cube side and
+    ``skip``: the index of the next node that is not in node k's subtree (node
+    k is a leaf when ``skip[k] == k + 1``; its children follow it directly).
+    If more than ``cap`` nodes are needed, ``skip`` comes back empty.
+    """
+    n = px.size
+    order = np.arange(n)
+    tmp = np.empty(n, np.int64)
+    lo = np.array([px.min(), py.min(), pz.min()])
+    hi = np.array([px.max(), py.max(), pz.max()])
+    half = 0.5 * max(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2])
+    if half == 0.0:
+        half = 1.0
+    half *= 1.0 + 1e-12
+    start = np.empty(cap, np.int64)
+    end = np.empty(cap, np.int64)
+    side = np.empty(cap)
+    parent = np.empty(cap, np.int64)
+    # explicit stack of nodes to create: range, cube centre, half side, depth, parent
+    st_s = np.empty(8 * (max_depth + 2), np.int64)
+    st_e = np.empty_like(st_s)
+    st_d = np.empty_like(st_s)
+    st_p = np.empty_like(st_s)
+    st_c = np.empty((8 * (max_depth + 2), 4))
+    st_s[0] = 0
+    st_e[0] = n
+    st_d[0] = 0
+    st_p[0] = -1
+    st_c[0, 0] = 0.5 * (lo[0] + hi[0])
+    st_c[0, 1] = 0.5 * (lo[1] + hi[1])
+    st_c[0, 2] = 0.5 * (lo[2] + hi[2])
+    st_c[0, 3] = half
+    top = 1
+    nn = 0
+    counts = np.zeros(8, np.int64)
+    offs = np.zeros(9, np.int64)
+    while top > 0:
+        top -= 1
+        s = st_s[top]
+        e = st_e[top]
+        depth = st_d[top]
+        cx = st_c[top, 0]
+        cy = st_c[top, 1]
+        cz = st_c[top, 2]
+        hf = st_c[top, 3]
+        if nn == cap:
+            return order, start, end, side, np.zeros(0, np.int64)
+        k = nn
+        nn += 1
+        start[k] = s
+        end[k] = e
+        side[k] = 2.0 * hf
+        parent[k] = st_p[top]
+        if e - s <= leaf_size or depth >= max_depth:
+            continue
+        # all particles of the node at one point: a leaf, whatever its size
+        same = True
+        j0 = order[s]
+        for t in range(s + 1, e):
+            j = order[t]
+            if px[j] != px[j0] or py[j] != py[j0] or pz[j] != pz[j0]:
+                same = False
+                break
+        if same:
+            continue
+        # counting sort of the node's particles into the 8 octants (stable)
+        for c in range(8):
+            counts[c] = 0
+        for t in range(s, e):
+            j = order[t]
+            c = (4 if px[j] > cx else 0) + (2 if py[j] > cy else 0) + (1 if pz[j] > cz else 0)
+            counts[c] += 1
+        offs[0] = s
+        for c in range(8):
+            offs[c + 1] = offs[c] + counts[c]
+        for c in range(8):
+            counts[c] = offs[c]
+        for t in range(s, e):
+            j = order[t]
+            c = (4 if px[j] > cx else 0) + (2 if py[j] > cy else 0) + (1 if pz[j] > cz else 0)
+            tmp[counts[c]] = j
+            counts[c] += 1
+        for t in range(s, e):
+            order[t] = tmp[t]
+        # push the non-empty children, last octant first, so octant 0 is created next
+        q = 0.5 * hf
+        for c in range(7, -1, -1):
+            if offs[c + 1] > offs[c]:
+                st_s[top] = offs[c]
+                st_e[top] = offs[c + 1]
+                st_d[top] = depth + 1
+                st_p[top] = k
+                st_c[top, 0] = cx + (q if c & 4 else -q)
+                st_c[top, 1] = cy + (q if c & 2 else -q)
+                st_c[top, 2] = cz + (q if c & 1 else -q)
+                st_c[top, 3] = q
+                top += 1
+    size = np.ones(nn, np.int64)
+    for k in range(nn - 1, 0, -1):
+        size[parent[k]] += size[k]
+    skip = np.arange(nn) + size
+    return order, start[:nn], end[:nn], side[:nn], skip
+
+
+def _build_tree(px, py, pz, leaf_size, max_depth=_MAX_DEPTH):
+    """:func:`_build_tree_capped` with a node budget that doubles until it suffices."""
+    cap = 2 * px.size + 64
+    while True:
+        out = _build_tree_capped(px, py, pz, leaf_size, max_depth, cap)
+        if out[4].size:
+            return out
+        cap *= 2
+
+
+@jit
+def _node_moments(xs, ys, zs, ms, hs, start, end):
+    """Moments of every node from its particles (arrays in tree order).
+
+    Returns ``(mass, com, hmax, bmax, quad)``: total mass, centre of mass (nn, 3),
+    largest smoothing length, extent (largest distance of a particle from the
+    centre of mass) and the traceless quadrupole tensor about the centre of mass,
+    Q_ab = sum m (3 y_a y_b - y^2 delta_ab), as (xx, yy, zz, xy, xz, yz).
+    """
+    nn = start.size
+    mass = np.empty(nn)
+    com = np.empty((nn, 3))
+    hmax = np.empty(nn)
+    bmax = np.empty(nn)
+    quad = np.empty((nn, 6))
+    for k in range(nn):
+        mt = 0.0
+        sx = 0.0
+        sy = 0.0
+        sz = 0.0
+        hm = 0.0
+        for t in range(start[k], end[k]):
+            mt += ms[t]
+            sx += ms[t] * xs[t]
+            sy += ms[t] * ys[t]
+            sz += ms[t] * zs[t]
+            hm = max(hm, hs[t])
+        gx = sx / mt
+        gy = sy / mt
+        gz = sz / mt
+        b2 = 0.0
+        qxx = 0.0
+        qyy = 0.0
+        qzz = 0.0
+        qxy = 0.0
+        qxz = 0.0
+        qyz = 0.0
+        for t in range(start[k], end[k]):
+            dx = xs[t] - gx
+            dy = ys[t] - gy
+            dz = zs[t] - gz
+            y2 = dx * dx + dy * dy + dz * dz
+            b2 = max(b2, y2)
+            mk = ms[t]
+            qxx += mk * (3.0 * dx * dx - y2)
+            qyy += mk * (3.0 * dy * dy - y2)
+            qzz += mk * (3.0 * dz * dz - y2)
+            qxy += mk * 3.0 * dx * dy
+            qxz += mk * 3.0 * dx * dz
+            qyz += mk * 3.0 * dy * dz
+        mass[k] = mt
+        com[k, 0] = gx
+        com[k, 1] = gy
+        com[k, 2] = gz
+        hmax[k] = hm
+        bmax[k] = math.sqrt(b2)
+        quad[k, 0] = qxx
+        quad[k, 1] = qyy
+        quad[k, 2] = qzz
+        quad[k, 3] = qxy
+        quad[k, 4] = qxz
+        quad[k, 5] = qyz
+    return mass, com, hmax, bmax, quad
+
+
+@jit
+def _groups(start, end, skip, group_size):
+    """The largest nodes holding at most ``group_size`` particles (or leaves): they
+    partition the particles into contiguous runs of the tree order."""
+    nn = skip.size
+    out = np.empty(nn, np.int64)
+    ng = 0
+    k = 0
+    while k < nn:
+        if end[k] - start[k] <= group_size or skip[k] == k + 1:
+            out[ng] = k
+            ng += 1
+            k = skip[k]
+        else:
+            k += 1
+    return out[:ng]
+
+
+@jit
+def _walk_chunk(c, xs, ys, zs, ms, hs, h4s, order, start, end, skip, node, groups, n_chunks,
+                quadrupole, want_phi, acc, phi):
+    """Walk the groups c, c + n_chunks, ... and write acc/phi of their particles.
+
+    A node is accepted for the whole group when it passes the opening test from
+    the point of the group's bounding sphere nearest to it, hence for every
+    particle of the group. ``node[k]`` holds: centre of mass (3), mass,
+    max(side/theta, 2 h_max + b_max), b_max, h_max, side, quadrupole (6).
+    """
+    nn = skip.size
+    ng = groups.size
+    lst = np.empty((nn, 10))            # accepted nodes: com, mass, quadrupole
+    rs = np.empty(nn, np.int64)         # runs of particles to sum directly
+    re = np.empty(nn, np.int64)
+    for gi in range(c, ng, n_chunks):
+        gk = groups[gi]
+        gx = node[gk, 0]
+        gy = node[gk, 1]
+        gz = node[gk, 2]
+        rg = node[gk, 5]
+        hg2 = 2.0 * node[gk, 6]
+        # -- the walk: accepted nodes into lst, opened leaves into runs rs:re
+        nl = 0
+        nr = 0
+        k = 0
+        while k < nn:
+            dx = gx - node[k, 0]
+            dy = gy - node[k, 1]
+            dz = gz - node[k, 2]
+            d2 = dx * dx + dy * dy + dz * dz
+            lim = max(node[k, 4], hg2 + node[k, 5]) + rg
+            if d2 > lim * lim:
+                for col in range(4):
+                    lst[nl, col] = node[k, col]
+                if quadrupole:
+                    for col in range(6):
+                        lst[nl, 4 + col] = node[k, 8 + col]
+                nl += 1
+                k = skip[k]
+            elif skip[k] == k + 1:
+                if nr > 0 and re[nr - 1] == start[k]:
+                    re[nr - 1] = end[k]          # adjacent leaf: extend the run
+                else:
+                    rs[nr] = start[k]
+                    re[nr] = end[k]
+                    nr += 1
+                k += 1
+            else:
+                k += 1
+        # -- the sums for each particle of the group
+        for s in range(start[gk], end[gk]):
+            xi = xs[s]
+            yi = ys[s]
+            zi = zs[s]
+            hi = hs[s]
+            h4i = h4s[s]
+            ax = 0.0
+            ay = 0.0
+            az = 0.0
+            ph = 0.0
+            if quadrupole:
+                for q in range(nl):
+                    dx = xi - lst[q, 0]
+                    dy = yi - lst[q, 1]
+                    dz = zi - lst[q, 2]
+                    inv_r2 = 1.0 / (dx * dx + dy * dy + dz * dz)
+                    inv_r = math.sqrt(inv_r2)
+                    mr = lst[q, 3] * inv_r
+                    qx = lst[q, 4] * dx + lst[q, 7] * dy + lst[q, 8] * dz
+                    qy = lst[q, 7] * dx + lst[q, 5] * dy + lst[q, 9] * dz
+                    qz = lst[q, 8] * dx + lst[q, 9] * dy + lst[q, 6] * dz
+                    inv_r5 = inv_r * inv_r2 * inv_r2
+                    rqr = (dx * qx + dy * qy + dz * qz) * inv_r5
+                    f = (mr + 2.5 * rqr) * inv_r2
+                    ax += qx * inv_r5 - f * dx
+                    ay += qy * inv_r5 - f * dy
+                    az += qz * inv_r5 - f * dz
+                    ph -= mr + 0.5 * rqr
+            else:
+                for q in range(nl):
+                    dx = xi - lst[q, 0]
+                    dy = yi - lst[q, 1]
+                    dz = zi - lst[q, 2]
+                    inv_r = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
+                    mr = lst[q, 3] * inv_r
+                    f = mr * inv_r * inv_r
+                    ax -= f * dx
+                    ay -= f * dy
+                    az -= f * dz
+                    ph -= mr
+            for q in range(nr):
+                for t in range(rs[q], re[q]):
+                    dx = xi - xs[t]
+                    dy = yi - ys[t]
+                    dz = zi - zs[t]
+                    r2 = dx * dx + dy * dy + dz * dz
+                    if r2 >= h4i and r2 >= h4s[t]:
+                        inv_r = 1.0 / math.sqrt(r2)
+                        mr = ms[t] * inv_r
+                        f = mr * inv_r * inv_r
+                        ax -= f * dx
+                        ay -= f * dy
+                        az -= f * dz
+                        ph -= mr
+                    elif t != s:
+                        g, p = _softened_pair(r2, hi, hs[t])
+                        f = ms[t] * g
+                        ax -= f * dx
+                        ay -= f * dy
+                        az -= f * dz
+                        ph += ms[t] * p
+            i = order[s]
+            acc[i, 0] = ax
+            acc[i, 1] = ay
+            acc[i, 2] = az
+            if want_phi:
+                phi[i] = ph
+
+
+def _walk(xs, ys, zs, ms, hs, h4s, order, start, end, skip, node, groups, n_chunks,
+          quadrupole, want_phi, acc, phi):
+    """Group walk in parallel over chunks of groups (chunk c: groups c, c + n_chunks, ...,
+    spread over the tree for balance). Each particle's sum is done by one call in a
+    fixed order, so the result does not depend on the threads."""
+    for c in prange(n_chunks):
+        _walk_chunk(c, xs, ys, zs, ms, hs, h4s, order, start, end, skip, node, groups,
+                    n_chunks, quadrupole, want_phi, acc, phi)
+
+
+_walk_serial, _walk_parallel = serial_and_parallel(_walk)
+
+
+# --- input checks and the public functions ------------------------------------------------
+def _per_particle(name, value, n):
+    a = np.asarray(value, dtype=np.float64)
+    if a.ndim == 0:
+        a = np.full(n, float(a))
+    if a.shape != (n,):
+        raise ValueError(f"{name} must be a scalar or have shape ({n},), got shape {a.shape}")
+    if not np.all(np.isfinite(a)) or np.any(a <= 0):
+        raise ValueError(f"{name} must be positive and finite")
+    return np.ascontiguousarray(a)
+
+
+def _check_G(G):
+    G = float(G)
+    if not (G > 0 and math.isfinite(G)):
+        raise ValueError(f"G must be positive and finite, got {G!r}")
+    return G
+
+
+def _check_theta(theta):
+    try:
+        theta = float(theta)
+    except (TypeError, ValueError):
+        raise ValueError(f"theta must be a number >= 0, got {theta!r}") from None
+    if not theta >= 0 or not math.isfinite(theta):
+        raise ValueError(f"opening angle theta must be finite and >= 0 (0 = exact direct sum), "
+                         f"got {theta!r}")
+    return theta
+
+
+def _prepare(x, m, h, G):
+    x = as_positions(x)
+    n, d = x.shape
+    m = _per_particle("masses m", m, n)
+    h = _per_particle("smoothing lengths h", h, n)
+    G = _check_G(G)
+    cols = [np.ascontiguousarray(x[:, k]) for k in range(d)]
+    cols += [np.zeros(n)] * (3 - d)
+    return x, m, h, G, cols
+
+
+def _finish(acc3, phi, d, G, potential):
+    acc = np.ascontiguousarray(acc3[:, :d]) * G
+    return acc, (phi * G if potential else None)
+
+
+def brute_gravity(x, m, h, G=G_SI, potential=True, theta=None):
+    """Softened self-gravity by direct summation over all pairs (O(N^2)).
+
+    Same arguments and result as :func:`gravity`; ``theta`` is accepted for a
+    uniform call signature and ignored.
+    """
+    x, m, h, G, (px, py, pz) = _prepare(x, m, h, G)
+    n, d = x.shape
+    acc = np.zeros((n, 3))
+    phi = np.zeros(n)
+    if n:
+        fn = _brute_parallel if _use_parallel(n, n * n) else _brute_serial
+        fn(px, py, pz, m, h, 4.0 * h * h, bool(potential), acc, phi)
+    return _finish(acc, phi, d, G, potential)
+
+
+def tree_gravity(x, m, h, G=G_SI, potential=True, theta=0.5, leaf_size=_LEAF_SIZE,
+                 group_size=_GROUP_SIZE, quadrupole=False):
+    r"""Softened self-gravity with a Barnes–Hut tree (O(N log N)).
+
+    **Opening criterion.** A node of cube side :math:`s`, centre of mass
+    :math:`\mathbf{c}`, largest smoothing length :math:`h_\mathrm{max}` and
+    extent :math:`b_\mathrm{max}` (largest distance of its particles from
+    :math:`\mathbf{c}`) may be replaced by its multipole for particle *i* at
+    distance :math:`D = |\mathbf{x}_i - \mathbf{c}|` only if
+
+    .. math::
+
+        s / D < \theta \quad\text{and}\quad D > 2\max(h_i, h_\mathrm{max}) + b_\mathrm{max},
+
+    so every pair between *i* and the node is in the Newtonian regime of
+    Eqn. (11) and *i* is not inside the node. Otherwise the node is opened;
+    the particles of an opened leaf are summed with the exact softened law.
+
+    **Group walk.** Particles are walked in groups of at most ``group_size``
+    neighbours in the tree (the largest nodes that small): one walk per group,
+    testing the criterion at the point of the group's bounding sphere nearest
+    the node, with the group's largest h. A node accepted for the group
+    therefore passes the test above for every particle in it; the walk cost is
+    shared and the sums become dense loops like the brute-force ones. The
+    price is a slightly more conservative test (more accurate at a given
+    :math:`\theta`). ``theta = 0`` opens everything: the direct sum, in tree
+    order instead of index order (equal up to round-off).
+
+    Parameters
+    ----------
+    x, m, h, G, potential
+        As for :func:`gravity`.
+    theta : float
+        Opening angle (>= 0).
+    leaf_size : int
+        Most particles per leaf (leaves of coincident particles and leaves at
+        the depth cap of 48 levels may hold more).
+    group_size : int
+        Most particles sharing one walk.
+    quadrupole : bool
+        Add the nodes' quadrupole moments. Measured on a 50 000-particle
+        Plummer sphere: a median force error of 1.5e-4 costs 0.6x the time of
+        the monopole walk (theta 0.5 instead of 0.3), but near 5e-4 - 1e-3 the
+        two cost the same (monopole at theta 0.5 ~ quadrupole at 0.65), so the
+        default is the monopole.
+
+    Returns
+    -------
+    acc, phi
+        As for :func:`gravity`.
+    """
+    theta = _check_theta(theta)
+    leaf_size = int(leaf_size)
+    group_size = int(group_size)
+    if leaf_size < 1 or group_size < 1:
+        raise ValueError(f"leaf_size and group_size must be >= 1, got {leaf_size!r}, {group_size!r}")
+    x, m, h, G, (px, py, pz) = _prepare(x, m, h, G)
+    n, d = x.shape
+    acc = np.zeros((n, 3))
+    phi = np.zeros(n)
+    if n == 0:
+        return _finish(acc, phi, d, G, potential)
+    order, start, end, side, skip = _build_tree(px, py, pz, leaf_size, _MAX_DEPTH)
+    xs, ys, zs, ms, hs = px[order], py[order], pz[order], m[order], h[order]
+    mass, com, hmax, bmax, quad = _node_moments(xs, ys, zs, ms, hs, start, end)
+    node = np.empty((side.size, 14))
+    node[:, 0:3] = com
+    node[:, 3] = mass
+    with np.errstate(divide="ignore"):
+        node[:, 4] = np.maximum(side / theta if theta > 0 else np.inf, 2.0 * hmax + bmax)
+    node[:, 5] = bmax
+    node[:, 6] = hmax
+    node[:, 7] = side
+    node[:, 8:14] = quad
+    groups = _groups(start, end, skip, group_size)
+    n_chunks = min(groups.size, 256)
+    # rough work estimate for the serial/parallel choice (measured: ~3000
+    # interactions per particle at theta = 0.5, growing like 1/theta^2 or so)
+    work = n * min(n, 1000.0 / max(theta, 0.1) ** 2)
+    fn = _walk_parallel if _use_parallel(n, work) else _walk_serial
+    fn(xs, ys, zs, ms, hs, 4.0 * hs * hs, order, start, end, skip, node, groups, n_chunks,
+       bool(quadrupole), bool(potential), acc, phi)
+    return _finish(acc, phi, d, G, potential)
+
+
+#: The interchangeable methods of :func:`gravity`; each is called as
+#: ``fn(x, m, h, G=G, potential=potential, theta=theta)``.
+GRAVITY_METHODS = {
+    "brute": brute_gravity,
+    "tree": tree_gravity,
+}
+
+
+def gravity(x, m, h, G=G_SI, method="brute", theta=0.5, potential=True):
+    r"""Softened gravitational acceleration and potential of every particle, Eqn. (12).
+
+    Parameters
+    ----------
+    x : array_like, shape (N,) or (N, d), d in 1..3
+        Positions (m). NaN or inf are refused.
+    m : float or array_like, shape (N,)
+        Masses (kg), positive.
+    h : float or array_like, shape (N,)
+        Smoothing lengths (m), positive; the softening of the cubic spline
+        reaches to 2h (Eqn. 11).
+    G : float
+        Newton's constant (SI by default).
+    method : {"brute", "tree"}
+        Entry of :data:`GRAVITY_METHODS`.
+    theta : float
+        Opening angle of the tree (>= 0; 0 = exact direct sum). Checked for
+        every method, used by ``"tree"`` only.
+    potential : bool
+        Also return the potential of each particle.
+
+    Returns
+    -------
+    acc : numpy.ndarray, shape (N, d)
+        :math:`\mathbf{a}_i = -\frac{G}{2}\sum_j m_j[\phi'(r_{ij},h_i) +
+        \phi'(r_{ij},h_j)]\,\mathbf{x}_{ij}/r_{ij}` (m/s²).
+    phi : numpy.ndarray, shape (N,), or None
+        :math:`\Phi_i = \frac{G}{2}\sum_{j\ne i} m_j[\phi(r_{ij},h_i) +
+        \phi(r_{ij},h_j)]` (J/kg), without the self term; the total potential
+        energy is :func:`potential_energy` ``(m, phi)`` :math:`= \tfrac12\sum_i m_i\Phi_i`.
+        ``None`` when ``potential`` is false.
+    """
+    try:
+        fn = GRAVITY_METHODS[method]
+    except (KeyError, TypeError):
+        raise ValueError(
+            f"unknown gravity method {method!r}; known: {', '.join(sorted(GRAVITY_METHODS))}"
+        ) from None
+    theta = _check_theta(theta)
+    return fn(x, m, h, G=G, potential=potential, theta=theta)
+
+
+def potential_energy(m, phi):
+    r"""Total potential energy :math:`E_\mathrm{pot} = \tfrac12\sum_i m_i \Phi_i` (J)."""
+    return 0.5 * float(np.dot(np.asarray(m, dtype=np.float64) * np.ones_like(phi), phi))
+
+
+# --- numpy twin ------------------------------------------------------------------------
+def _dphidr_np(r, h):
+    R = r / h
+    inner = (4 / 3 * R - 6 / 5 * R**3 + 0.5 * R**4) / h**2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        outer = (8 / 3 * R - 3 * R**2 + 6 / 5 * R**3 - R**4 / 6 - 1 / (15 * R**2)) / h**2
+        newton = 1 / r**2
+    return np.where(R < 1, inner, np.where(R < 2, outer, newton))
+
+
+def _phi_np(r, h):
+    R = r / h
+    inner = (2 / 3 * R**2 - 3 / 10 * R**4 + R**5 / 10 - 7 / 5) / h
+    with np.errstate(divide="ignore", invalid="ignore"):
+        outer = (4 / 3 * R**2 - R**3 + 3 / 10 * R**4 - R**5 / 30 - 8 / 5 + 1 / (15 * R)) / h
+        newton = -1 / r
+    return np.where(R < 1, inner, np.where(R < 2, outer, newton))
+
+
+def gravity_numpy(x, m, h, G=G_SI, potential=True, block=1024):
+    """numpy-broadcasting twin of :func:`gravity` (all pairs, rows in blocks).
+
+    Written from the formulas independently of the compiled code; O(N^2)
+    time and O(block * N) memory. Same results up to round-off.
+    """
+    x, m, h, G, _ = _prepare(x, m, h, G)
+    n, d = x.shape
+    acc = np.zeros((n, d))
+    phi = np.zeros(n)
+    for a in range(0, n, block):
+        b = min(a + block, n)
+        dx = x[a:b, None, :] - x[None, :, :]
+        r = np.sqrt(np.sum(dx * dx, axis=-1))
+        hi = h[a:b, None]
+        hj = h[None, :]
+        dphi = 0.5 * (_dphidr_np(r, hi) + _dphidr_np(r, hj))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            fac = np.where(r > 0, m[None, :] * dphi / r, 0.0)
+        acc[a:b] = -np.sum(fac[..., None] * dx, axis=1)
+        if potential:
+            pot = 0.5 * m[None, :] * (_phi_np(r, hi) + _phi_np(r, hj))
+            pot[np.arange(b - a), np.arange(a, b)] = 0.0       # no self term
+            phi[a:b] = np.sum(pot, axis=1)
+    return acc * G, (phi * G if potential else None)

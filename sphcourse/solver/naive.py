@@ -1,0 +1,71 @@
+r"""The naive twins of the solver's compiled kernels: numpy broadcasting over all pairs.
+
+This is what the manual's tip produces — every quantity as an N x N matrix.
+Simple, obviously correct and O(N^2) in memory; the tests compare the compiled
+effects against these, and the Project 1 notebooks start from them.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from sphcourse.solver.kernels import get_kernel
+
+__all__ = ["pair_geometry", "density", "eos", "accelerations"]
+
+
+def pair_geometry(x, h, kernel="cubic"):
+    """Separations, distances, mean smoothing lengths, W_ij and grad_i W_ij for all pairs."""
+    kern = get_kernel(kernel)
+    x = np.asarray(x, dtype=np.float64)
+    if x.ndim == 1:
+        x = x[:, None]
+    d = x.shape[1]
+    h = np.broadcast_to(np.asarray(h, dtype=np.float64), (x.shape[0],))
+    dx = x[:, None, :] - x[None, :, :]                      # x_ij, (N, N, d)
+    r = np.sqrt(np.sum(dx**2, axis=-1))
+    hij = 0.5 * (h[:, None] + h[None, :])                   # Eqn. 7
+    W = kern.W_numpy(r, hij, d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        F = np.where(r > 0, kern.dWdr_numpy(r, hij, d) / np.where(r > 0, r, 1), 0.0)
+    gradW = F[..., None] * dx                               # grad_i W_ij
+    return dx, r, hij, W, gradW
+
+
+def density(x, m, h, kernel="cubic"):
+    r""":math:`\rho_i = \sum_j m_j W_{ij}` (Eqn. 2) as a matrix-vector product."""
+    _, r, hij, W, _ = pair_geometry(x, h, kernel)
+    n = W.shape[0]
+    # the self term uses h_i (the compiled sum does the same; h_ii = h_i anyway)
+    return W @ np.broadcast_to(np.asarray(m, dtype=np.float64), (n,))
+
+
+def eos(rho, e, gamma=1.4, sound_speed="manual"):
+    """Eqns. 8 and 9 (or the adiabatic sound speed)."""
+    p = (gamma - 1) * rho * e
+    c = np.sqrt((gamma * (gamma - 1) if sound_speed == "adiabatic" else gamma - 1) * e)
+    return p, c
+
+
+def accelerations(x, v, m, h, rho, p, c=None, kernel="cubic", alpha=1.0, beta=1.0, eps=0.1,
+                  viscosity=True):
+    r"""dv/dt and de/dt of Eqn. (2) with Monaghan's :math:`\Pi_{ij}` (Eqns. 3–7) if ``viscosity``."""
+    x = np.asarray(x, dtype=np.float64)
+    if x.ndim == 1:
+        x = x[:, None]
+    v = np.asarray(v, dtype=np.float64).reshape(x.shape)
+    n = x.shape[0]
+    m = np.broadcast_to(np.asarray(m, dtype=np.float64), (n,))
+    dx, r, hij, W, gradW = pair_geometry(x, h, kernel)
+    vij = v[:, None, :] - v[None, :, :]
+    vdotx = np.sum(vij * dx, axis=-1)
+    term = (p / rho**2)[:, None] + (p / rho**2)[None, :]
+    if viscosity:
+        phi = hij * vdotx / (r**2 + (eps * hij) ** 2)                     # Eqn. 4
+        cbar = 0.5 * (c[:, None] + c[None, :])                            # Eqn. 6
+        rhobar = 0.5 * (rho[:, None] + rho[None, :])                      # Eqn. 5
+        Pi = np.where(vdotx < 0, (-alpha * cbar * phi + beta * phi**2) / rhobar, 0.0)   # Eqn. 3
+        term = term + Pi
+    np.fill_diagonal(term, 0.0)
+    dvdt = -np.einsum("j,ij,ijc->ic", m, term, gradW)
+    dedt = 0.5 * np.einsum("j,ij,ijc,ijc->i", m, term, vij, gradW)
+    return dvdt, dedt
