@@ -335,7 +335,95 @@ def test_density_passes_and_mistakes_are_named():
 
 def test_reports_are_plain_ascii_text():
     """The messages print on any console (no symbols outside ASCII)."""
-    for rep in (check_kernel(W_3d_constant), check_kernel_gradient(dWdr_cubic), check_viscosity(pi_no_switch)):
+    for rep in (check_kernel(W_3d_constant), check_kernel_gradient(dWdr_cubic),
+                check_viscosity(pi_no_switch)):
         str(rep).encode("ascii")
         assert repr(rep) == str(rep)
     assert math.isclose(checks.SURFACE[3], 4 * math.pi)
+
+
+# --- each recogniser of the checks package names its own mistake ----------------------------
+@pytest.mark.parametrize("W, code, phrase", [
+    (lambda r, h: 1.5 / h * shape(r / h), "normalisation-inverted",
+     "you divided by sigma_1 = 2/3 instead of multiplying by it"),
+    (lambda r, h: 4 / 3 / h * shape(2 * r / h), "support-convention", "the 'support h' convention"),
+    (lambda r, h: -W_cubic(r, h), "centre", "W(0) = -0.9524: a kernel has its maximum"),
+    (lambda r, h: 3.3 / h * shape(r / h), "normalisation",
+     "integrates to 4.95 in 1-D, not 1. Multiply by 0.202"),
+])
+def test_more_kernel_mistakes_are_named(W, code, phrase):
+    rep = check_kernel(W)
+    assert rep.codes == {code}, str(rep)
+    assert phrase in str(rep), str(rep)
+
+
+def test_a_negative_piece_is_named():
+    rep = check_kernel(lambda r, h: SIGMA[1] / h * np.where(r / h < 1, shape(r / h), -shape(r / h)))
+    assert "negative" in rep.codes and "a kernel is a weight and never negative" in str(rep)
+
+
+def test_more_gradient_mistakes_are_named():
+    rep = check_kernel_gradient(lambda r, h: SIGMA[1] / h**3 * dshape(r / h), W=W_cubic)
+    assert rep.codes == {"gradient-h-power"} and "goes like 1/h^3; dW/dr = sigma_1 / h^2" in str(rep)
+    rep = check_kernel_gradient(lambda r, h: 1 / np.pi / h**2 * dshape(r / h))
+    assert rep.codes == {"gradient-normalisation-dimension"}
+    assert "your dW/dr is 0.4775 times the correct one - did you use the 3-D constant 1/pi?" in str(rep)
+    rep = check_kernel_gradient(lambda r, h: 2 * dWdr_cubic(r, h), W=W_cubic, reference=None)
+    assert rep.codes == {"gradient-factor"} and "is 2 times the derivative of your W" in str(rep)
+
+
+def _phi(x, v, h, varphi2=None):
+    return h * v * x / (x**2 + ((0.1 * h) ** 2 if varphi2 is None else varphi2))
+
+
+@pytest.mark.parametrize("Pi, code, phrase", [
+    (lambda x, v, h, c, rho: np.where(v * x < 0, (c * _phi(x, v, h) + _phi(x, v, h) ** 2) / rho, 0.0),
+     "viscosity-linear-sign", "yours has +alpha_Pi c_ij phi_ij"),
+    (lambda x, v, h, c, rho: np.where(v * x < 0, _phi(x, v, h) ** 2 / rho, 0.0),
+     "viscosity-no-alpha", "The linear term is missing"),
+    (lambda x, v, h, c, rho: np.where(v * x < 0, (-c * _phi(x, v, 1.0, (0.1 * h) ** 2)
+                                                  + _phi(x, v, 1.0, (0.1 * h) ** 2) ** 2) / rho, 0.0),
+     "viscosity-phi-h", "The factor h_ij is missing in phi_ij"),
+    (lambda x, v, h, c, rho: np.where(v * x < 0, (-c * _phi(x, v, h, 0.01) + _phi(x, v, h, 0.01) ** 2) / rho,
+                                      0.0),
+     "viscosity-varphi", "must be 0.1 h_ij (a length), not 0.1"),
+    (lambda x, v, h, c, rho: np.where(v * x < 0, (-c * _phi(x, v, h) + _phi(x, v, h)) / rho, 0.0),
+     "viscosity-beta-square", "yours uses beta_Pi phi_ij."),
+    (lambda x, v, h, c, rho: pi_manual(x, v, h, c, rho) * rho**2, "viscosity-rho", "yours multiplies by it"),
+    (lambda x, v, h, c, rho: 1.3 * pi_manual(x, v, h, c, rho) + 1e-3 * (v * x < 0), "viscosity-value",
+     "For approaching pairs your Pi differs from Eqn. 3: e.g. x_ij = "),
+    (lambda x, v, h, c, rho: pi_manual(x, v, h, c, rho) * (1 + 0.1 * np.sign(x)), "viscosity-asymmetric",
+     "Pi_ji differs from Pi_ij"),
+    (lambda x, v, h, c, rho: np.where(np.abs(x) > 1e-3 * h, pi_manual(x, v, h, c, rho), np.nan),
+     "viscosity-nan", "it must be a finite number for every pair"),
+    (lambda x, v, h, c, rho: 1 / 0, "call-error", "Calling your Pi on a pair raised ZeroDivisionError"),
+])
+def test_more_viscosity_mistakes_are_named(Pi, code, phrase):
+    rep = check_viscosity(Pi)
+    assert code in rep.codes, str(rep)
+    assert phrase in str(rep), str(rep)
+
+
+def test_viscosity_with_h_not_averaged():
+    def pi8_hi(x, v, hi, hj, ci, cj, rhoi, rhoj):
+        return pi_manual(x, v, hi, 0.5 * (ci + cj), 0.5 * (rhoi + rhoj))
+    rep = check_viscosity(pi8_hi)
+    assert rep.codes == {"viscosity-average"}, str(rep)
+    assert "h_ij = (h_i + h_j)/2 (Eqn. 7), not h_i" in str(rep)
+
+
+def test_more_density_mistakes_are_named():
+    def pair_weights(x, h):
+        return W_cubic(np.abs(x[:, None] - x[None, :]), h)
+    rep = check_density(lambda x, m, h: np.triu(pair_weights(x, h)) @ m)
+    assert rep.codes == {"density-half"} and "each pair for one particle only" in str(rep)
+    rep = check_density(lambda x, m, h: pair_weights(x, 1.1 * h) @ m)
+    assert rep.codes == {"density-value"}
+    assert "at x = -0.5906 m yours is 0.85472 kg/m, it should be 0.87838 kg/m" in str(rep)
+    rep = check_density(lambda x, m, h: W_no_sigma(np.abs(x[:, None] - x[None, :]), h) @ m)
+    assert rep.codes == {"density-missing-constant"}
+    assert "your density is everywhere 1.5 times the correct one" in str(rep)
+    rep = check_density(lambda x, m, h: np.where(x == x[5], np.nan, 1.0))
+    assert rep.codes == {"density-nan"} and "has 1 values that are not finite" in str(rep)
+    rep = check_density(lambda x, m, h: x.no_such_attribute)
+    assert rep.codes == {"call-error"} and "AttributeError" in str(rep)

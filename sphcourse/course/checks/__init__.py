@@ -1,0 +1,62 @@
+r"""Checks students can run on their own code: the kernel, its gradient, the viscosity, the density.
+
+Where it lives: :mod:`~sphcourse.course.checks.kernels` (``check_kernel``),
+:mod:`~sphcourse.course.checks.gradients` (``check_kernel_gradient``),
+:mod:`~sphcourse.course.checks.viscosity` (``check_viscosity``),
+:mod:`~sphcourse.course.checks.density` (``check_density``); ``_common`` holds what they
+share (the report, calling student code, the normalisation integral and the explanation
+of a wrong constant). Each module has one small function per mistake it recognises and a
+short ``check_*`` that runs them. Import from this package, not from its modules.
+
+Each ``check_*`` function takes *your* function, calls it on test values, compares
+the answers with the manual's formulas and returns a :class:`CheckReport`: a
+verdict (``report.ok``), one plain-language message per problem found, and notes.
+In a notebook, the report shows itself::
+
+    from sphcourse.course.checks import check_kernel, check_kernel_gradient
+    check_kernel(W_cubic)                        # last line of a cell: the verdict is shown
+    print(check_kernel_gradient(dWdr_cubic, W=W_cubic))
+
+A wrong answer never raises: it is reported. Only input that is not a function
+raises ``TypeError``.
+
+Calling conventions
+-------------------
+The checks call your functions the way the notebooks write them:
+
+``check_kernel(W, dim=1)``
+    ``W(r, h, dim)`` (a third parameter named ``dim``/``ndim``/``d`` is passed by
+    keyword), or ``W(r, h)`` if your kernel takes two arguments, or ``W(r)`` if ``h`` is
+    fixed inside it (then pass that ``h``: ``check_kernel(W, h=0.015)``). ``r`` is a
+    numpy array of distances >= 0; a function that only takes single numbers works too.
+``check_kernel_gradient(dW, W=None, dim=1)``
+    The radial derivative ``dW(r, h[, dim])`` = dW/dr, as ``dWdr_cubic`` in chapter 1
+    (``form="radial"``), or the gradient itself (``form="gradient"``):
+    ``gradW(x_ij, h[, dim])`` = :math:`\nabla_i W_{ij}`, with ``x_ij`` the signed
+    separations x_i - x_j (1-D: shape (n,); d-D: shape (n, d)). In 1-D the default
+    ``form="auto"`` tells the two apart (the gradient is odd in x_ij). With ``W`` given,
+    the derivative is compared with the numerical derivative of *your* W; without, with the
+    cubic spline's.
+``check_viscosity(Pi, dim=1)``
+    ``Pi(x_ij, v_ij, h_ij, c_ij, rho_ij)`` with the pair averages of Eqns. 5-7, or
+    ``Pi(x_ij, v_ij, h_i, h_j, c_i, c_j, rho_i, rho_j)`` (your function averages), returning
+    :math:`\Pi_{ij}` of Eqn. 3 for arrays of pairs (1-D: ``x_ij``, ``v_ij`` of shape (n,);
+    d-D: (n, d)), with the manual's alpha = beta = 1 and varphi = 0.1 h_ij unless you
+    pass others. Wrap a function with another signature:
+    ``check_viscosity(lambda x, v, h, c, rho: my_pi(v, x, h, rho, c))``.
+``check_density(density)``
+    ``density(x, m, h)`` for the Table 1 particles (x: shape (400,), m: shape (400,),
+    h = 0.015 m) returning :math:`\rho_i = \sum_j m_j W(|x_i - x_j|, h)` (Eqn. 2).
+
+Where to use them: chapter 1 (``W_cubic``, ``dWdr_cubic`` and the Wendland exercise),
+chapter 4 (the viscosity term and the density of ``derivatives``), or any Project 1 or 2
+code of your own.
+"""
+from sphcourse.course.checks._common import SURFACE, CheckReport, Finding
+from sphcourse.course.checks.density import check_density
+from sphcourse.course.checks.gradients import check_kernel_gradient
+from sphcourse.course.checks.kernels import check_kernel
+from sphcourse.course.checks.viscosity import check_viscosity
+
+__all__ = ["CheckReport", "Finding", "check_kernel", "check_kernel_gradient", "check_viscosity",
+           "check_density", "SURFACE"]
