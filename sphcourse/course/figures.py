@@ -49,8 +49,15 @@ import time
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+from sphcourse.constants import JUPITER_RADIUS
+
+if TYPE_CHECKING:
+    from sphcourse.course.study import RunRecord
+    from sphcourse.solver.engine import RunResult
 
 __all__ = ["FIGURE_SETS", "FigureSet", "Written", "project1", "project2", "make_figures",
            "git_revision", "provenance_of", "project2_runs", "project2_cached", "PNG_DPI"]
@@ -61,11 +68,10 @@ PNG_DPI = 300
 PROVENANCE_KEY = "SphcourseProvenance"
 
 _ROOT = Path(__file__).resolve().parents[2]
-_RJ = 7.1492e7
 
 
 # --------------------------------------------------------------------------- provenance
-def git_revision(root=None):
+def git_revision(root: str | Path | None = None) -> str:
     """The git revision of the course checkout, e.g. ``"00ae0be1f2c3"`` or ``"00ae0be1f2c3+modified"``.
 
     ``"unknown"`` when the library is not in a git checkout (an installed copy) or git
@@ -114,7 +120,8 @@ def _info_from_record(label, scene, settings, rec):
     return _run_info(label, scene, settings, rec.summary["scene"], rec.t, rec.steps)
 
 
-def provenance_of(figure, project, runs, context, extra=None):
+def provenance_of(figure: str, project: str, runs: list[dict], context: dict,
+                  extra: dict | None = None) -> dict:
     """The provenance record of one output.
 
     Parameters
@@ -309,30 +316,52 @@ def _tag_gif(path, comment):
 
 
 # --------------------------------------------------------------------------- project 1
-def _p1_figures(w):
-    import matplotlib.pyplot as plt
-    from matplotlib.animation import FuncAnimation
+@dataclass
+class _SodRuns:
+    """Project 1's three reference runs and their provenance records (:func:`_run_info`)."""
 
-    from sphcourse.course.analysis import l1_errors, oscillation_measure, profiles
+    viscous: RunResult
+    inviscid: RunResult
+    classic: RunResult
+    infos: dict
+
+
+def _run_scene(label: str, scene: str, **settings) -> tuple[RunResult, dict]:
+    """Run one built-in scene with ``settings``; the result and its provenance record."""
+    from sphcourse.scenes import make_scene
     from sphcourse.solver.engine import run
+
+    res = run(make_scene(scene, **settings))
+    return res, _info_from_result(label, res, settings)
+
+
+def _sod_runs() -> _SodRuns:
+    """The Table 1 shock tube with and without viscosity, and the classic Sod states.
+
+    Returns
+    -------
+    _SodRuns
+        ``viscous`` (``sod-lab``), ``inviscid`` (``sod-lab-inviscid``), both with a
+        snapshot every second step, and ``classic`` (``sod``); ``infos`` holds their
+        provenance records under the same keys.
+    """
+    viscous, i_visc = _run_scene("viscosity on", "sod-lab", snapshot_every=2)
+    inviscid, i_invisc = _run_scene("Pi = 0", "sod-lab-inviscid", snapshot_every=2)
+    classic, i_classic = _run_scene("classic Sod", "sod")
+    return _SodRuns(viscous, inviscid, classic,
+                    {"viscous": i_visc, "inviscid": i_invisc, "classic": i_classic})
+
+
+def figure_kernel(w: _Writer) -> None:
+    """``kernel``: the cubic spline kernel and its radial derivative in 1, 2 and 3 dimensions (theory)."""
+    import matplotlib.pyplot as plt
+
     from sphcourse.solver.kernels import get_kernel
-    from sphcourse.course.plotting import plot_profiles
-    from sphcourse.exact.riemann import exact_solution, wave_speeds
-    from sphcourse.scenes import TABLE1_LEFT, TABLE1_RIGHT, make_scene
 
-    def go(label, scene, **settings):
-        res = run(make_scene(scene, **settings))
-        return res, _info_from_result(label, res, settings)
-
-    viscous, i_visc = go("viscosity on", "sod-lab", snapshot_every=2)
-    inviscid, i_invisc = go("Pi = 0", "sod-lab-inviscid", snapshot_every=2)
-    classic, i_classic = go("classic Sod", "sod")
-
-    # -- theory: the kernel
     cubic = get_kernel("cubic")
     q = np.linspace(0, 2.5, 501)
     fig, axes = plt.subplots(1, 2, figsize=(8, 3.2))
-    for dim, ls in zip((1, 2, 3), ("-", "--", ":")):
+    for dim, ls in zip((1, 2, 3), ("-", "--", ":"), strict=True):
         axes[0].plot(q, cubic.W(q, 1.0, dim), ls, label=f"{dim}-D")
         axes[1].plot(q, cubic.dWdr(q, 1.0, dim), ls, label=f"{dim}-D")
     axes[0].set(xlabel="$q = r/h$ (dimensionless)", ylabel=r"$h^d\,W$ (dimensionless)",
@@ -347,21 +376,44 @@ def _p1_figures(w):
     w.figure(fig, "kernel", "The cubic spline kernel W and its radial derivative in 1, 2 and 3 "
              "dimensions, in units of h; the support ends at r = 2h.", [], kernel="cubic")
 
-    # -- results: the profiles (the manual's Figure 3)
-    fig = plot_profiles([inviscid], labels=[r"$\Pi_{ij} = 0$"])
+
+def figure_sod_inviscid(w: _Writer, runs: _SodRuns) -> None:
+    """``sod_inviscid``: the Table 1 profiles at t = 0.2 s without artificial viscosity."""
+    from sphcourse.course.plotting import plot_profiles
+
+    fig = plot_profiles([runs.inviscid], labels=[r"$\Pi_{ij} = 0$"])
     w.figure(fig, "sod_inviscid", "Table 1 shock tube at t = 0.2 s without artificial viscosity "
              "(Pi_ij = 0) against the exact solution: density, velocity, pressure and internal "
-             "energy.", [i_invisc])
-    fig = plot_profiles([viscous], labels=["Monaghan viscosity"])
-    w.figure(fig, "sod_viscous", "Table 1 shock tube at t = 0.2 s with Monaghan's artificial "
-             "viscosity (alpha = beta = 1, varphi = 0.1 h) against the exact solution.", [i_visc])
-    fig = plot_profiles([viscous, inviscid], labels=["viscosity on", r"$\Pi_{ij} = 0$"])
-    w.figure(fig, "sod_comparison", "Both runs of Table 1 at t = 0.2 s on one plot, with the exact "
-             "solution (the manual's Figure 3).", [i_visc, i_invisc])
+             "energy.", [runs.infos["inviscid"]])
 
-    # -- the oscillations against time
+
+def figure_sod_viscous(w: _Writer, runs: _SodRuns) -> None:
+    """``sod_viscous``: the Table 1 profiles at t = 0.2 s with Monaghan's viscosity."""
+    from sphcourse.course.plotting import plot_profiles
+
+    fig = plot_profiles([runs.viscous], labels=["Monaghan viscosity"])
+    w.figure(fig, "sod_viscous", "Table 1 shock tube at t = 0.2 s with Monaghan's artificial "
+             "viscosity (alpha = beta = 1, varphi = 0.1 h) against the exact solution.",
+             [runs.infos["viscous"]])
+
+
+def figure_sod_comparison(w: _Writer, runs: _SodRuns) -> None:
+    """``sod_comparison``: both Table 1 runs on one plot (the manual's Figure 3)."""
+    from sphcourse.course.plotting import plot_profiles
+
+    fig = plot_profiles([runs.viscous, runs.inviscid], labels=["viscosity on", r"$\Pi_{ij} = 0$"])
+    w.figure(fig, "sod_comparison", "Both runs of Table 1 at t = 0.2 s on one plot, with the exact "
+             "solution (the manual's Figure 3).", [runs.infos["viscous"], runs.infos["inviscid"]])
+
+
+def figure_oscillation_history(w: _Writer, runs: _SodRuns) -> None:
+    """``oscillation_history``: the oscillation measure against time, with and without viscosity."""
+    import matplotlib.pyplot as plt
+
+    from sphcourse.course.analysis import oscillation_measure
+
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
-    for name, res in (("$\\Pi_{ij} = 0$", inviscid), ("Monaghan viscosity", viscous)):
+    for name, res in (("$\\Pi_{ij} = 0$", runs.inviscid), ("Monaghan viscosity", runs.viscous)):
         snaps = res.snapshots[1:]
         ax.plot([s["t"] for s in snaps], [oscillation_measure(res, snapshot=s) for s in snaps], "o-",
                 ms=3, label=name)
@@ -372,24 +424,40 @@ def _p1_figures(w):
     fig.tight_layout()
     w.figure(fig, "oscillation_history", "Oscillation measure OM (excess total variation of the "
              "velocity over the exact solution's) against time, with and without viscosity.",
-             [i_invisc, i_visc])
+             [runs.infos["inviscid"], runs.infos["viscous"]])
 
-    # -- the viscosity's two terms (discussion)
-    runs, infos = {}, []
-    for a, b in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (0.5, 0.5), (1.0, 1.0)]:
+
+#: the (alpha_Pi, beta_Pi) settings of the viscosity_settings figure; (0, 0) is the inviscid run
+_VISCOSITY_SETTINGS = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (0.5, 0.5), (1.0, 1.0)]
+
+
+def _viscosity_setting_runs(runs: _SodRuns) -> tuple[dict, list]:
+    """``sod-lab`` for each of :data:`_VISCOSITY_SETTINGS`: {(alpha, beta): result} and the records."""
+    results, infos = {}, []
+    for a, b in _VISCOSITY_SETTINGS:
         if (a, b) == (0.0, 0.0):
-            res, info = inviscid, i_invisc
+            res, info = runs.inviscid, runs.infos["inviscid"]
         else:
-            res, info = go(f"alpha = {a}, beta = {b}", "sod-lab", alpha=a, beta=b)
-        runs[(a, b)] = res
+            res, info = _run_scene(f"alpha = {a}, beta = {b}", "sod-lab", alpha=a, beta=b)
+        results[(a, b)] = res
         infos.append(info)
+    return results, infos
+
+
+def figure_viscosity_settings(w: _Writer, runs: _SodRuns) -> None:
+    """``viscosity_settings``: contact and shock for five viscosity settings (discussion)."""
+    import matplotlib.pyplot as plt
+
+    from sphcourse.course.analysis import profiles
+
+    results, infos = _viscosity_setting_runs(runs)
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
-    for (a, b), res in runs.items():
+    for (a, b), res in results.items():
         prof = profiles(res)
         axes[0].plot(prof["x"], prof["rho"], ".", ms=2, label=f"α = {a}, β = {b}")
         axes[1].plot(prof["x"], prof["v"], ".", ms=2, label=f"α = {a}, β = {b}")
     xs = np.linspace(0.05, 0.4, 701)
-    ex = viscous.scene.exact(xs, viscous.t)
+    ex = runs.viscous.scene.exact(xs, runs.viscous.t)
     axes[0].plot(xs, ex.rho, "k-", lw=1, label="exact")
     axes[1].plot(xs, ex.u, "k-", lw=1, label="exact")
     axes[0].set(xlabel="position $x$ (m)", ylabel=r"density $\rho$ (kg m$^{-1}$)", xlim=(0.05, 0.4),
@@ -402,12 +470,24 @@ def _p1_figures(w):
     w.figure(fig, "viscosity_settings", "Contact and shock at t = 0.2 s for five settings of the "
              "viscosity parameters (alpha_Pi, beta_Pi), against the exact solution.", infos)
 
-    # -- the classic Sod states (appendix)
-    fig = plot_profiles([classic], labels=["classic Sod, Eqn. (1)"])
-    w.figure(fig, "sod_classic", "The classic Sod states of the manual's Eqn. (1) "
-             "(rho_R = 0.125, p_R = 0.1) at t = 0.2 s against their own exact solution.", [i_classic])
 
-    # -- the wave diagram (theory)
+def figure_sod_classic(w: _Writer, runs: _SodRuns) -> None:
+    """``sod_classic``: the classic Sod states against their exact solution (appendix)."""
+    from sphcourse.course.plotting import plot_profiles
+
+    fig = plot_profiles([runs.classic], labels=["classic Sod, Eqn. (1)"])
+    w.figure(fig, "sod_classic", "The classic Sod states of the manual's Eqn. (1) "
+             "(rho_R = 0.125, p_R = 0.1) at t = 0.2 s against their own exact solution.",
+             [runs.infos["classic"]])
+
+
+def figure_wave_diagram(w: _Writer) -> None:
+    """``wave_diagram``: the wave paths of the Table 1 Riemann problem's exact solution (theory)."""
+    import matplotlib.pyplot as plt
+
+    from sphcourse.exact.riemann import wave_speeds
+    from sphcourse.scenes import TABLE1_LEFT, TABLE1_RIGHT
+
     speeds = wave_speeds(TABLE1_LEFT, TABLE1_RIGHT, gamma=1.4)
     t = np.linspace(0, 0.2, 2)
     fig, ax = plt.subplots(figsize=(6.4, 4))
@@ -424,7 +504,17 @@ def _p1_figures(w):
              "contact and shock paths of the exact solution.", [],
              kernel="n/a (exact solution only)")
 
-    # -- the movie
+
+def movie_shock_tube(w: _Writer, runs: _SodRuns) -> None:
+    """``shock_tube``: movie of both Table 1 runs from t = 0 to 0.2 s against the exact solution."""
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation
+
+    from sphcourse.course.analysis import profiles
+    from sphcourse.exact.riemann import exact_solution
+    from sphcourse.scenes import TABLE1_LEFT, TABLE1_RIGHT
+
+    viscous, inviscid = runs.viscous, runs.inviscid
     xs = np.linspace(-0.6, 0.6, 1201)
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
     dots_v = [ax.plot([], [], ".", ms=3, label="SPH, viscosity on")[0] for ax in axes]
@@ -442,7 +532,7 @@ def _p1_figures(w):
         sv, si = viscous.snapshots[k], inviscid.snapshots[k]
         pv, pi = profiles(viscous, snapshot=sv), profiles(inviscid, snapshot=si)
         ex = exact_solution(xs, max(sv["t"], 1e-12), left=TABLE1_LEFT, right=TABLE1_RIGHT)
-        for dv, di, line, f, qq in zip(dots_v, dots_i, lines, ("rho", "v"), (ex.rho, ex.u)):
+        for dv, di, line, f, qq in zip(dots_v, dots_i, lines, ("rho", "v"), (ex.rho, ex.u), strict=True):
             dv.set_data(pv["x"], pv[f])
             di.set_data(pi["x"], pi[f])
             line.set_data(xs, qq)
@@ -451,13 +541,24 @@ def _p1_figures(w):
 
     anim = FuncAnimation(fig, frame, frames=_frame_picks(len(viscous.snapshots), 14), blit=False)
     w.movie(anim, "shock_tube", "The Table 1 shock tube from t = 0 to 0.2 s, with and without "
-            "viscosity, against the exact solution (density and velocity).", [i_visc, i_invisc],
-            fps=7)
+            "viscosity, against the exact solution (density and velocity).",
+            [runs.infos["viscous"], runs.infos["inviscid"]], fps=7)
 
-    # -- the numbers
+
+def table_project1_results(w: _Writer, runs: _SodRuns) -> list[dict]:
+    """``results.md``: L1 errors, oscillation measure and energy drift of the three runs.
+
+    Returns
+    -------
+    list of dict
+        One row per run (the ``runs`` entry of the manifest's results).
+    """
+    from sphcourse.course.analysis import l1_errors, oscillation_measure
+
     rows = []
-    for label, res in (("sod-lab (viscosity on)", viscous), ("sod-lab-inviscid (Pi = 0)", inviscid),
-                       ("sod (classic states, Eqn. 1)", classic)):
+    for label, res in (("sod-lab (viscosity on)", runs.viscous),
+                       ("sod-lab-inviscid (Pi = 0)", runs.inviscid),
+                       ("sod (classic states, Eqn. 1)", runs.classic)):
         err = l1_errors(res)
         rows.append({"run": label, **{f"L1_{k}": err[k] for k in ("rho", "v", "p", "e")},
                      "OM": oscillation_measure(res), "energy_drift": res.energy_drift(),
@@ -469,8 +570,34 @@ def _p1_figures(w):
                     f"{r['L1_e']:.4f} | {r['OM']:.2f} | {r['energy_drift']:.1e} |")
     w.table("results", "L1 errors against the exact solution (|x| < 0.4 m, t = 0.2 s), oscillation "
             "measure and relative energy drift of the reference runs.", "\n".join(text) + "\n",
-            [i_visc, i_invisc, i_classic])
-    return {"runs": rows}
+            [runs.infos["viscous"], runs.infos["inviscid"], runs.infos["classic"]])
+    return rows
+
+
+def write_project1(w: _Writer) -> dict:
+    """Run Project 1's reference runs and write its figures, movie and table, in the set's order.
+
+    Parameters
+    ----------
+    w : _Writer
+        Where the outputs go (and their provenance context).
+
+    Returns
+    -------
+    dict
+        The key numbers, ``{"runs": rows}``, for the manifest.
+    """
+    runs = _sod_runs()
+    figure_kernel(w)
+    figure_sod_inviscid(w, runs)
+    figure_sod_viscous(w, runs)
+    figure_sod_comparison(w, runs)
+    figure_oscillation_history(w, runs)
+    figure_viscosity_settings(w, runs)
+    figure_sod_classic(w, runs)
+    figure_wave_diagram(w)
+    movie_shock_tube(w, runs)
+    return {"runs": table_project1_results(w, runs)}
 
 
 # --------------------------------------------------------------------------- project 2
@@ -497,7 +624,7 @@ _LABELS = {"relax": "relaxation with damping", "free": "planet left alone",
            "head_on": "head-on collision", "glancing": "glancing collision of spinning planets"}
 
 
-def project2_runs(quick=False, progress=False):
+def project2_runs(quick: bool = False, progress: bool = False) -> tuple[dict, dict]:
     """The four Project 2 runs (``cached_run`` records) and their provenance records."""
     from sphcourse.course.study import cached_run
 
@@ -510,7 +637,7 @@ def project2_runs(quick=False, progress=False):
     return recs, infos
 
 
-def project2_cached(quick=False):
+def project2_cached(quick: bool = False) -> bool:
     """Whether all four Project 2 runs are in the ``cached_run`` disk cache (no run is made).
 
     Mirrors the key of :func:`sphcourse.course.study.cached_run`; if that changes, this says
@@ -532,32 +659,59 @@ def project2_cached(quick=False):
     return True
 
 
-def _p2_figures(w, progress=False):
-    import matplotlib.pyplot as plt
+@dataclass
+class _PlanetRuns:
+    """Project 2's four runs (``cached_run`` records), their provenance records and the Planet file."""
 
-    from sphcourse.course import render
-    from sphcourse.course.analysis import body_history, body_measures, bound_mass_fraction
-    from sphcourse.constants import JUPITER_RADIUS as RJ
-    from sphcourse.exact.polytrope import polytrope_n1
+    relax: RunRecord
+    free: RunRecord
+    head_on: RunRecord
+    glancing: RunRecord
+    infos: dict
+    planet: object
+
+    @property
+    def t_dyn(self) -> float:
+        """The planet's dynamical time (s), from the run left alone."""
+        return self.free.meta["t_dyn"]
+
+
+def _planet_runs(quick: bool = False, progress: bool = False) -> _PlanetRuns:
+    """:func:`project2_runs` (cached or made now) and the planet as read from ``Planet1035.dat``."""
     from sphcourse.io.planet_file import read_planet
-    from sphcourse.course.plotting import plot_collision_geometry
     from sphcourse.scenes import data_file
 
-    recs, infos = project2_runs(w.quick, progress)
-    relax, free, head_on, glancing = (recs[k] for k in ("relax", "free", "head_on", "glancing"))
-    t_dyn = free.meta["t_dyn"]
-    planet = read_planet(data_file("Planet1035.dat"))
+    recs, infos = project2_runs(quick, progress)
+    return _PlanetRuns(recs["relax"], recs["free"], recs["head_on"], recs["glancing"], infos,
+                       read_planet(data_file("Planet1035.dat")))
 
-    # -- the relaxed planet's density profile
-    st = relax.state
+
+def _square(half_width: float) -> tuple:
+    """The extent ``(-a, a, -a, a)`` (m) of an image ``half_width`` Jupiter radii each side of 0."""
+    a = half_width * JUPITER_RADIUS
+    return (-a, a, -a, a)
+
+
+#: half widths (Jupiter radii) of the images: one planet, a collision, a collision's end state
+_PLANET_VIEW, _COLLISION_VIEW, _WIDE_VIEW = 1.4, 2.6, 3.5
+
+
+def figure_planet_profile(w: _Writer, runs: _PlanetRuns) -> None:
+    """``planet_profile``: density against radius before and after relaxation, with the polytrope."""
+    import matplotlib.pyplot as plt
+
+    from sphcourse.course.analysis import body_measures
+    from sphcourse.exact.polytrope import polytrope_n1
+
+    planet, st = runs.planet, runs.relax.state
     r0 = np.linalg.norm(planet.x - (planet.m[:, None] * planet.x).sum(0) / planet.m.sum(), axis=1)
     rs = np.linalg.norm(st["x"] - body_measures(st)["com"], axis=1)
-    rr = np.linspace(0, RJ, 300)
+    rr = np.linspace(0, JUPITER_RADIUS, 300)
     rho_true = polytrope_n1(rr)[0]
     fig, ax = plt.subplots(figsize=(6.4, 4))
-    ax.plot(r0 / RJ, planet.rho, ".", ms=2, color="0.65", label="initial (Planet1035.dat)")
-    ax.plot(rs / RJ, st["rho"], ".", ms=2, label="relaxed")
-    ax.plot(rr / RJ, rho_true, "k-", lw=1, label=r"$n = 1$ polytrope")
+    ax.plot(r0 / JUPITER_RADIUS, planet.rho, ".", ms=2, color="0.65", label="initial (Planet1035.dat)")
+    ax.plot(rs / JUPITER_RADIUS, st["rho"], ".", ms=2, label="relaxed")
+    ax.plot(rr / JUPITER_RADIUS, rho_true, "k-", lw=1, label=r"$n = 1$ polytrope")
     ax.set(xlabel=r"radius $r$ ($R_J$ = 71 492 km)", ylabel=r"density $\rho$ (kg m$^{-3}$)",
            title="Jupiter-like planet before and after relaxation")
     ax.legend()
@@ -565,11 +719,18 @@ def _p2_figures(w, progress=False):
     fig.tight_layout()
     w.figure(fig, "planet_profile", "Density against radius of the 1035-particle planet as read "
              "from the Planet file and after relaxation with damping, with the n = 1 polytrope.",
-             [infos["relax"]])
+             [runs.infos["relax"]])
 
-    # -- relaxation against time
+
+def figure_planet_relaxation(w: _Writer, runs: _PlanetRuns) -> None:
+    """``planet_relaxation``: radius, core density and kinetic/binding energy against time."""
+    import matplotlib.pyplot as plt
+
+    from sphcourse.course.analysis import body_history
+
+    t_dyn = runs.t_dyn
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
-    for rec, label in ((free, "left alone"), (relax, "with damping")):
+    for rec, label in ((runs.free, "left alone"), (runs.relax, "with damping")):
         bh = body_history(rec.snapshots, rec.state["m"])
         h = rec.history
         axes[0].plot(bh["t"] / t_dyn, bh["r90"] / bh["r90"][0], label=label)
@@ -577,143 +738,237 @@ def _p2_figures(w, progress=False):
         axes[2].semilogy(h["t"][1:] / t_dyn, h["E_kinetic"][1:] / np.abs(h["E_potential"][1:]),
                          label=label)
     axes[2].axhline(1e-4, color="k", lw=0.8, ls="--", label="stopping rule $10^{-4}$")
-    axes[0].set(xlabel=r"time $t/t_\mathrm{dyn}$ (dimensionless)",
-                ylabel=r"$r_{90}(t)/r_{90}(0)$ (dimensionless)", title="radius holding 90 % of the mass")
-    axes[1].set(xlabel=r"time $t/t_\mathrm{dyn}$ (dimensionless)", ylabel=r"core density (kg m$^{-3}$)",
+    time_label = r"time $t/t_\mathrm{dyn}$ (dimensionless)"
+    axes[0].set(xlabel=time_label, ylabel=r"$r_{90}(t)/r_{90}(0)$ (dimensionless)",
+                title="radius holding 90 % of the mass")
+    axes[1].set(xlabel=time_label, ylabel=r"core density (kg m$^{-3}$)",
                 title="mean density of the inner 4 % of the mass")
-    axes[2].set(xlabel=r"time $t/t_\mathrm{dyn}$ (dimensionless)",
-                ylabel=r"$E_\mathrm{kin}/|E_\mathrm{pot}|$ (dimensionless)", title="kinetic / binding energy")
+    axes[2].set(xlabel=time_label, ylabel=r"$E_\mathrm{kin}/|E_\mathrm{pot}|$ (dimensionless)",
+                title="kinetic / binding energy")
     for ax in axes:
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
     fig.tight_layout()
     w.figure(fig, "planet_relaxation", f"The planet left alone rings; with damping it settles. "
              f"Radius, core density and kinetic/binding energy against time "
-             f"(t_dyn = {t_dyn:.0f} s).", [infos["free"], infos["relax"]])
+             f"(t_dyn = {t_dyn:.0f} s).", [runs.infos["free"], runs.infos["relax"]])
 
-    # -- the relaxed planet rendered (the manual's Figure 8 style)
-    ext = (-1.4 * RJ, 1.4 * RJ, -1.4 * RJ, 1.4 * RJ)
+
+def figure_planet_rendering(w: _Writer, runs: _PlanetRuns) -> None:
+    """``planet_rendering``: the relaxed planet rendered (the manual's Figure 8 style)."""
+    import matplotlib.pyplot as plt
+
+    from sphcourse.course import render
+
+    st = runs.relax.state
     fig, axes = plt.subplots(1, 2, figsize=(9.5, 4))
-    render.render_pair(st["x"], st["m"], st["h"], extent=ext, resolution=200, length_unit=RJ,
-                       length_label="$R_J$", axes=axes)
+    render.render_pair(st["x"], st["m"], st["h"], extent=_square(_PLANET_VIEW), resolution=200,
+                       length_unit=JUPITER_RADIUS, length_label="$R_J$", axes=axes)
     fig.tight_layout()
     w.figure(fig, "planet_rendering", "The relaxed planet: column density along z and the density "
-             "on the mid-plane z = 0.", [infos["relax"]])
+             "on the mid-plane z = 0.", [runs.infos["relax"]])
 
-    # -- the impact geometry
+
+def figure_collision_geometry(w: _Writer, runs: _PlanetRuns) -> None:
+    """``collision_geometry``: the set-up of both collisions (start, contact, point-mass paths)."""
+    import matplotlib.pyplot as plt
+
+    from sphcourse.course.plotting import plot_collision_geometry
+
+    head_on = runs.head_on
     M, R, v_rel = head_on.meta["M"], head_on.meta["R"], head_on.meta["v_rel"]
     fig, axes = plt.subplots(1, 2, figsize=(9, 4))
-    for ax, rec in zip(axes, (head_on, glancing)):
+    for ax, rec in zip(axes, (head_on, runs.glancing), strict=True):
         plot_collision_geometry(M, R, rec.meta["v_rel"], rec.meta["impact_parameter"], ax=ax)
     fig.tight_layout()
     w.figure(fig, "collision_geometry", f"Set-up of the two collisions: the planets at the start "
              f"(filled), at contact (dashed) and the point-mass paths, v_rel = {v_rel / 1e3:.1f} km/s "
-             f"(the mutual escape speed).", [infos["head_on"], infos["glancing"]])
+             f"(the mutual escape speed).", [runs.infos["head_on"], runs.infos["glancing"]])
 
-    # -- collision frames
-    big = (-2.6 * RJ, 2.6 * RJ, -2.6 * RJ, 2.6 * RJ)
 
-    def frames(rec, k=4, title=""):
-        picks = np.linspace(0, len(rec.snapshots) - 1, k).round().astype(int)
-        fig, axes = plt.subplots(1, k, figsize=(4 * k, 3.6))
-        m = rec.state["m"]
-        top = None
-        for ax, i in zip(axes, picks):
-            s = rec.snapshots[i]
-            img = render.column_density(s["x"], m, s["h"], extent=big, resolution=200)
-            top = top or float(img.data.max())
-            render.plot_image(img, ax, RJ, "$R_J$", vmin=top * 1e-3, vmax=top,
-                              colorbar=(ax is axes[-1]), title=f"t = {s['t'] / 3600:.2f} h")
-        fig.suptitle(title)
-        fig.tight_layout()
-        return fig
+def _collision_frames(rec: RunRecord, title: str, k: int = 4):
+    """A figure of ``k`` column-density images of a collision, evenly spread in its snapshots."""
+    import matplotlib.pyplot as plt
 
-    w.figure(frames(head_on, title="head-on collision at the escape speed: column density along z"),
-             "collision_head_on", "Head-on collision of two relaxed planets at the mutual escape "
-             "speed: column density along z at four times.", [infos["head_on"]])
-    w.figure(frames(glancing, title="glancing collision (b = 0.5) of spinning planets: column density along z"),
-             "collision_glancing", "Glancing collision (impact parameter 0.5 (R1 + R2)) of planets "
+    from sphcourse.course import render
+
+    picks = np.linspace(0, len(rec.snapshots) - 1, k).round().astype(int)
+    fig, axes = plt.subplots(1, k, figsize=(4 * k, 3.6))
+    m = rec.state["m"]
+    top = None
+    for ax, i in zip(axes, picks, strict=True):
+        s = rec.snapshots[i]
+        img = render.column_density(s["x"], m, s["h"], extent=_square(_COLLISION_VIEW), resolution=200)
+        top = top or float(img.data.max())
+        render.plot_image(img, ax, JUPITER_RADIUS, "$R_J$", vmin=top * 1e-3, vmax=top,
+                          colorbar=(ax is axes[-1]), title=f"t = {s['t'] / 3600:.2f} h")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def figure_collision_head_on(w: _Writer, runs: _PlanetRuns) -> None:
+    """``collision_head_on``: the head-on collision at four times (column density)."""
+    fig = _collision_frames(runs.head_on, "head-on collision at the escape speed: column density along z")
+    w.figure(fig, "collision_head_on", "Head-on collision of two relaxed planets at the mutual escape "
+             "speed: column density along z at four times.", [runs.infos["head_on"]])
+
+
+def figure_collision_glancing(w: _Writer, runs: _PlanetRuns) -> None:
+    """``collision_glancing``: the glancing collision of spinning planets at four times."""
+    fig = _collision_frames(runs.glancing,
+                            "glancing collision (b = 0.5) of spinning planets: column density along z")
+    w.figure(fig, "collision_glancing", "Glancing collision (impact parameter 0.5 (R1 + R2)) of planets "
              "spinning with Jupiter's period: column density along z at four times.",
-             [infos["glancing"]])
+             [runs.infos["glancing"]])
 
-    # -- conservation
-    def conservation(rec, label, axes):
-        h = rec.history
-        t = h["t"] / 3600
-        scale = 0.5 * rec.state["m"].sum() * rec.meta["v_rel"]
-        for key, name in (("E_kinetic", "kinetic"), ("E_internal", "thermal"),
-                          ("E_potential", "gravitational"), ("E_total", "total")):
-            axes[0].plot(t, h[key], label=name, lw=2 if key == "E_total" else 1)
-        axes[1].plot(t, np.linalg.norm(h["momentum"] - h["momentum"][0], axis=1) / scale)
-        dL = h["angular_momentum"][:, 2] - h["angular_momentum"][0, 2]
-        axes[2].plot(t, dL / (scale * rec.meta["R"]))
-        axes[0].set(xlabel="time $t$ (h)", ylabel="energy (J)", title=f"{label}: energies")
-        axes[1].set(xlabel="time $t$ (h)", ylabel=r"$|\mathbf{p}(t) - \mathbf{p}(0)| / (M v / 2)$ (dimensionless)",
-                    title="linear momentum")
-        axes[1].set_yscale("symlog", linthresh=1e-16)
-        axes[2].set(xlabel="time $t$ (h)", ylabel=r"$[L_z(t) - L_z(0)] / (M v R / 2)$ (dimensionless)",
-                    title="angular momentum")
-        axes[0].legend(fontsize=8)
-        for ax in axes:
-            ax.grid(alpha=0.3)
+
+def _momentum_scale(rec: RunRecord) -> float:
+    """``M v_rel / 2``, the scale of a collision's momentum (kg m/s)."""
+    return 0.5 * rec.state["m"].sum() * rec.meta["v_rel"]
+
+
+def _plot_conservation(rec: RunRecord, label: str, axes) -> None:
+    """Energies, momentum change and angular-momentum change of one collision on three axes."""
+    h = rec.history
+    t = h["t"] / 3600
+    scale = _momentum_scale(rec)
+    for key, name in (("E_kinetic", "kinetic"), ("E_internal", "thermal"),
+                      ("E_potential", "gravitational"), ("E_total", "total")):
+        axes[0].plot(t, h[key], label=name, lw=2 if key == "E_total" else 1)
+    axes[1].plot(t, np.linalg.norm(h["momentum"] - h["momentum"][0], axis=1) / scale)
+    dL = h["angular_momentum"][:, 2] - h["angular_momentum"][0, 2]
+    axes[2].plot(t, dL / (scale * rec.meta["R"]))
+    axes[0].set(xlabel="time $t$ (h)", ylabel="energy (J)", title=f"{label}: energies")
+    axes[1].set(xlabel="time $t$ (h)",
+                ylabel=r"$|\mathbf{p}(t) - \mathbf{p}(0)| / (M v / 2)$ (dimensionless)",
+                title="linear momentum")
+    axes[1].set_yscale("symlog", linthresh=1e-16)
+    axes[2].set(xlabel="time $t$ (h)", ylabel=r"$[L_z(t) - L_z(0)] / (M v R / 2)$ (dimensionless)",
+                title="angular momentum")
+    axes[0].legend(fontsize=8)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+
+
+def figure_collision_conservation(w: _Writer, runs: _PlanetRuns) -> None:
+    """``collision_conservation``: energies, momentum and angular momentum of both collisions."""
+    import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(2, 3, figsize=(14, 7))
-    conservation(head_on, "head-on", axes[0])
-    conservation(glancing, "glancing", axes[1])
+    _plot_conservation(runs.head_on, "head-on", axes[0])
+    _plot_conservation(runs.glancing, "glancing", axes[1])
     fig.tight_layout()
     w.figure(fig, "collision_conservation", "Energies, change of linear momentum and change of "
-             "angular momentum against time for both collisions.", [infos["head_on"], infos["glancing"]])
+             "angular momentum against time for both collisions.",
+             [runs.infos["head_on"], runs.infos["glancing"]])
 
-    # -- the end state of the glancing collision
+
+def figure_collision_final(w: _Writer, runs: _PlanetRuns) -> None:
+    """``collision_final``: the end state of the glancing collision."""
+    import matplotlib.pyplot as plt
+
+    from sphcourse.course import render
+
+    glancing = runs.glancing
     s = glancing.state
-    wide = (-3.5 * RJ, 3.5 * RJ, -3.5 * RJ, 3.5 * RJ)
     fig, axes = plt.subplots(1, 2, figsize=(9.5, 4))
-    render.render_pair(s["x"], s["m"], s["h"], extent=wide, resolution=200, length_unit=RJ,
-                       length_label="$R_J$", axes=axes,
+    render.render_pair(s["x"], s["m"], s["h"], extent=_square(_WIDE_VIEW), resolution=200,
+                       length_unit=JUPITER_RADIUS, length_label="$R_J$", axes=axes,
                        title=f"glancing collision at t = {glancing.t / 3600:.2f} h")
     fig.tight_layout()
     w.figure(fig, "collision_final", "End of the glancing collision: column density along z and "
-             "the density on the mid-plane.", [infos["glancing"]])
+             "the density on the mid-plane.", [runs.infos["glancing"]])
 
-    # -- movies
-    def picks(rec, n):
-        return [rec.snapshots[k] for k in _frame_picks(len(rec.snapshots), n)]
 
-    anim = render.animate_snapshots(picks(glancing, 15), glancing.state["m"], extent=wide,
-                                    resolution=140, length_unit=RJ, length_label="$R_J$", time_unit=3600,
-                                    time_label="h", title="b = 0.5, spinning")
+def _snapshot_picks(rec: RunRecord, n: int) -> list:
+    """About ``n`` of the run's snapshots, evenly spread (:func:`_frame_picks`)."""
+    return [rec.snapshots[k] for k in _frame_picks(len(rec.snapshots), n)]
+
+
+def movie_collision_glancing(w: _Writer, runs: _PlanetRuns) -> None:
+    """``collision_glancing_movie``: the glancing collision of spinning planets (column density)."""
+    from sphcourse.course import render
+
+    glancing = runs.glancing
+    anim = render.animate_snapshots(_snapshot_picks(glancing, 15), glancing.state["m"],
+                                    extent=_square(_WIDE_VIEW), resolution=140, length_unit=JUPITER_RADIUS,
+                                    length_label="$R_J$", time_unit=3600, time_label="h",
+                                    title="b = 0.5, spinning")
     w.movie(anim, "collision_glancing_movie", "Movie of the glancing collision of spinning planets "
-            "(column density along z).", [infos["glancing"]], fps=5)
-    anim = render.animate_snapshots(picks(head_on, 15), head_on.state["m"], extent=big,
-                                    resolution=140, length_unit=RJ, length_label="$R_J$", time_unit=3600,
+            "(column density along z).", [runs.infos["glancing"]], fps=5)
+
+
+def movie_collision_head_on(w: _Writer, runs: _PlanetRuns) -> None:
+    """``collision_head_on_movie``: the head-on collision (column density)."""
+    from sphcourse.course import render
+
+    head_on = runs.head_on
+    anim = render.animate_snapshots(_snapshot_picks(head_on, 15), head_on.state["m"],
+                                    extent=_square(_COLLISION_VIEW), resolution=140,
+                                    length_unit=JUPITER_RADIUS, length_label="$R_J$", time_unit=3600,
                                     time_label="h", title="head-on")
     w.movie(anim, "collision_head_on_movie", "Movie of the head-on collision (column density along z).",
-            [infos["head_on"]], fps=5)
-    anim = render.animate_snapshots(picks(relax, 10), relax.state["m"], kind="slice", extent=ext,
-                                    resolution=120, length_unit=RJ, length_label="$R_J$",
-                                    time_unit=t_dyn, time_label=r"$t_\mathrm{dyn}$", title="relaxation")
-    w.movie(anim, "planet_relaxation_movie", "Movie of the planet's relaxation with damping "
-            "(density on the mid-plane).", [infos["relax"]], fps=4)
+            [runs.infos["head_on"]], fps=5)
 
-    # -- the numbers
+
+def movie_planet_relaxation(w: _Writer, runs: _PlanetRuns) -> None:
+    """``planet_relaxation_movie``: the planet's relaxation with damping (mid-plane density)."""
+    from sphcourse.course import render
+
+    relax = runs.relax
+    anim = render.animate_snapshots(_snapshot_picks(relax, 10), relax.state["m"], kind="slice",
+                                    extent=_square(_PLANET_VIEW), resolution=120, length_unit=JUPITER_RADIUS,
+                                    length_label="$R_J$", time_unit=runs.t_dyn,
+                                    time_label=r"$t_\mathrm{dyn}$", title="relaxation")
+    w.movie(anim, "planet_relaxation_movie", "Movie of the planet's relaxation with damping "
+            "(density on the mid-plane).", [runs.infos["relax"]], fps=4)
+
+
+def _collision_rows(runs: _PlanetRuns) -> list[dict]:
+    """Steps, conservation and bound mass of both collisions, one row each."""
+    from sphcourse.course.analysis import bound_mass_fraction
+
     rows = []
-    for label, rec in (("head-on", head_on), ("glancing, spinning", glancing)):
+    for label, rec in (("head-on", runs.head_on), ("glancing, spinning", runs.glancing)):
         h = rec.history
-        scale = 0.5 * rec.state["m"].sum() * rec.meta["v_rel"]
+        scale = _momentum_scale(rec)
         L = h["angular_momentum"]
+        dp = np.linalg.norm(h["momentum"] - h["momentum"][0], axis=1)
         rows.append({"run": label, "steps": rec.steps, "t_end_h": rec.t / 3600,
-                     "momentum_change": float(np.max(np.linalg.norm(h["momentum"] - h["momentum"][0], axis=1)) / scale),
+                     "momentum_change": float(np.max(dp)) / scale,
                      "energy_drift": rec.energy_drift(),
                      "Lz_change": float(np.max(np.abs(L[:, 2] - L[0, 2])) / (scale * rec.meta["R"])),
                      "bound_mass_fraction": bound_mass_fraction(rec.state)})
+    return rows
+
+
+def _planet_rows(runs: _PlanetRuns) -> dict:
+    """The planet's numbers: dynamical time, the relaxation, the radius and core density ratios."""
+    from sphcourse.course.analysis import body_history
+
+    free, relax, t_dyn = runs.free, runs.relax, runs.t_dyn
     bf, br = body_history(free.snapshots, free.state["m"]), body_history(relax.snapshots, relax.state["m"])
-    planet_rows = {"t_dyn_s": t_dyn, "relax_steps": relax.steps, "relax_stopped_by": relax.summary["stopped_by"],
-                   "relax_t_over_t_dyn": relax.t / t_dyn,
-                   "free_r90_min": float(bf["r90"].min() / bf["r90"][0]),
-                   "free_r90_max": float(bf["r90"].max() / bf["r90"][0]),
-                   "relaxed_r90_ratio": float(br["r90"][-1] / br["r90"][0]),
-                   "relaxed_core_density_ratio": float(br["rho_core"][-1] / br["rho_core"][0])}
-    text = ["| run | steps | t_end (h) | max \\|Δp\\| / (M v/2) | energy drift | max \\|ΔL_z\\| / (M v R/2) | bound mass fraction |",
+    return {"t_dyn_s": t_dyn, "relax_steps": relax.steps, "relax_stopped_by": relax.summary["stopped_by"],
+            "relax_t_over_t_dyn": relax.t / t_dyn,
+            "free_r90_min": float(bf["r90"].min() / bf["r90"][0]),
+            "free_r90_max": float(bf["r90"].max() / bf["r90"][0]),
+            "relaxed_r90_ratio": float(br["r90"][-1] / br["r90"][0]),
+            "relaxed_core_density_ratio": float(br["rho_core"][-1] / br["rho_core"][0])}
+
+
+def table_project2_results(w: _Writer, runs: _PlanetRuns) -> dict:
+    """``results.md``: conservation and bound mass of the two collisions; the planet's relaxation.
+
+    Returns
+    -------
+    dict
+        ``{"collisions": rows, "planet": numbers}``, the manifest's results.
+    """
+    rows, planet_rows = _collision_rows(runs), _planet_rows(runs)
+    relax, t_dyn = runs.relax, runs.t_dyn
+    text = ["| run | steps | t_end (h) | max \\|Δp\\| / (M v/2) | energy drift "
+            "| max \\|ΔL_z\\| / (M v R/2) | bound mass fraction |",
             "|---|---|---|---|---|---|---|"]
     for r in rows:
         text.append(f"| {r['run']} | {r['steps']} | {r['t_end_h']:.2f} | {r['momentum_change']:.1e} | "
@@ -727,8 +982,38 @@ def _p2_figures(w, progress=False):
              f"| relaxed: r90 / r90(0), core density ratio | {planet_rows['relaxed_r90_ratio']:.3f}, "
              f"{planet_rows['relaxed_core_density_ratio']:.3f} |"]
     w.table("results", "Conservation and bound mass of the two collisions; the planet's relaxation.",
-            "\n".join(text) + "\n", list(infos.values()))
+            "\n".join(text) + "\n", list(runs.infos.values()))
     return {"collisions": rows, "planet": planet_rows}
+
+
+def write_project2(w: _Writer, progress: bool = False) -> dict:
+    """Make (or reuse) Project 2's runs and write its figures, movies and table, in the set's order.
+
+    Parameters
+    ----------
+    w : _Writer
+        Where the outputs go; ``w.quick`` selects the shortened runs.
+    progress : bool
+        Progress bars for the runs that are not cached.
+
+    Returns
+    -------
+    dict
+        The key numbers (collisions and planet) for the manifest.
+    """
+    runs = _planet_runs(w.quick, progress)
+    figure_planet_profile(w, runs)
+    figure_planet_relaxation(w, runs)
+    figure_planet_rendering(w, runs)
+    figure_collision_geometry(w, runs)
+    figure_collision_head_on(w, runs)
+    figure_collision_glancing(w, runs)
+    figure_collision_conservation(w, runs)
+    figure_collision_final(w, runs)
+    movie_collision_glancing(w, runs)
+    movie_collision_head_on(w, runs)
+    movie_planet_relaxation(w, runs)
+    return table_project2_results(w, runs)
 
 
 # --------------------------------------------------------------------------- registry and entry points
@@ -743,7 +1028,7 @@ class FigureSet:
     movies: tuple
     tables: tuple = ("results",)
 
-    def files(self):
+    def files(self) -> list[str]:
         """Every file the set writes (file names inside OUTDIR)."""
         out = [f"{n}.{ext}" for n in self.figures for ext in ("pdf", "png")]
         out += [f"{n}.{ext}" for n in self.movies for ext in ("mp4", "gif")]
@@ -753,19 +1038,42 @@ class FigureSet:
 
 FIGURE_SETS = {
     "project1": FigureSet(
-        "project1", "Project 1, the Sod shock tube (chapters 4-8)", _p1_figures,
+        "project1", "Project 1, the Sod shock tube (chapters 4-8)", write_project1,
         figures=("kernel", "sod_inviscid", "sod_viscous", "sod_comparison", "oscillation_history",
                  "viscosity_settings", "sod_classic", "wave_diagram"),
         movies=("shock_tube",)),
     "project2": FigureSet(
-        "project2", "Project 2, planetary collisions (chapters 9-11)", _p2_figures,
+        "project2", "Project 2, planetary collisions (chapters 9-11)", write_project2,
         figures=("planet_profile", "planet_relaxation", "planet_rendering", "collision_geometry",
                  "collision_head_on", "collision_glancing", "collision_conservation", "collision_final"),
         movies=("collision_glancing_movie", "collision_head_on_movie", "planet_relaxation_movie")),
 }
 
 
-def make_figures(project, outdir, stamp=True, overwrite=False, quick=False, progress=False):
+def _check_outdir(outdir: Path, overwrite: bool) -> None:
+    """Refuse an output path that is a file, or a folder holding files without ``overwrite``."""
+    if outdir.exists() and not outdir.is_dir():
+        raise FileExistsError(f"{outdir} exists and is not a folder")
+    if outdir.is_dir() and any(outdir.iterdir()) and not overwrite:
+        raise FileExistsError(f"output folder {outdir} already holds files; "
+                              "choose another or pass --overwrite")
+
+
+def _move_outputs(tmp: Path, outdir: Path, names: list[str]) -> list[Path]:
+    """Move the files ``names`` from ``tmp`` into ``outdir``, ``manifest.json`` last."""
+    outdir.mkdir(parents=True, exist_ok=True)
+    out = []
+    for name in names:
+        if name != "manifest.json":
+            (tmp / name).replace(outdir / name)
+            out.append(outdir / name)
+    (tmp / "manifest.json").replace(outdir / "manifest.json")
+    out.append(outdir / "manifest.json")
+    return out
+
+
+def make_figures(project: str, outdir: str | Path, stamp: bool = True, overwrite: bool = False,
+                 quick: bool = False, progress: bool = False) -> list[Path]:
     """Write the figures, movies, ``results.md`` and ``manifest.json`` of ``project`` into ``outdir``.
 
     Parameters
@@ -800,10 +1108,7 @@ def make_figures(project, outdir, stamp=True, overwrite=False, quick=False, prog
     fs = FIGURE_SETS[project]
     quick = bool(quick) and project == "project2"      # Project 1's runs are always complete
     outdir = Path(outdir)
-    if outdir.exists() and not outdir.is_dir():
-        raise FileExistsError(f"{outdir} exists and is not a folder")
-    if outdir.is_dir() and any(outdir.iterdir()) and not overwrite:
-        raise FileExistsError(f"output folder {outdir} already holds files; choose another or pass --overwrite")
+    _check_outdir(outdir, overwrite)
     outdir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.", dir=outdir.parent))
     try:
@@ -816,31 +1121,25 @@ def make_figures(project, outdir, stamp=True, overwrite=False, quick=False, prog
         written = sorted(p.name for p in tmp.iterdir())
         if written != fs.files():
             raise RuntimeError(f"figure set {project} wrote {written}, expected {fs.files()}")
-        outdir.mkdir(parents=True, exist_ok=True)
-        out = []
-        for name in written:
-            if name != "manifest.json":
-                (tmp / name).replace(outdir / name)
-                out.append(outdir / name)
-        (tmp / "manifest.json").replace(outdir / "manifest.json")
-        out.append(outdir / "manifest.json")
+        out = _move_outputs(tmp, outdir, written)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return out
 
 
-def project1(outdir, stamp=True, overwrite=False):
+def project1(outdir: str | Path, stamp: bool = True, overwrite: bool = False) -> list[Path]:
     """Project 1's figures (Sod shock tube) into ``outdir``; see :func:`make_figures`."""
     return make_figures("project1", outdir, stamp=stamp, overwrite=overwrite)
 
 
-def project2(outdir, stamp=True, overwrite=False, quick=False, progress=False):
+def project2(outdir: str | Path, stamp: bool = True, overwrite: bool = False, quick: bool = False,
+             progress: bool = False) -> list[Path]:
     """Project 2's figures (planets and collisions) into ``outdir``; see :func:`make_figures`."""
     return make_figures("project2", outdir, stamp=stamp, overwrite=overwrite, quick=quick,
                         progress=progress)
 
 
-def timed(project, outdir, **kw):
+def timed(project: str, outdir: str | Path, **kw) -> tuple[list[Path], float]:
     """:func:`make_figures` and its wall time in seconds."""
     t0 = time.perf_counter()
     files = make_figures(project, outdir, **kw)
