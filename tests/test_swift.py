@@ -17,11 +17,20 @@ import yaml
 
 from sphcourse.__main__ import main
 from sphcourse.course.analysis import body_measures, bound_mass_fraction
-from sphcourse.io.swift import (CGS_FACTOR, SWIFT_KERNELS, SwiftExportWarning, check_swift_file,
-                                parse_swift_params, read_swift_snapshot, swift_commands, swift_h_factor,
-                                swift_parameter_file, write_swift_ics)
-from sphcourse.solver.kernels import get_kernel
+from sphcourse.io.swift import (
+    CGS_FACTOR,
+    SWIFT_KERNELS,
+    SwiftExportWarning,
+    check_swift_file,
+    parse_swift_params,
+    read_swift_snapshot,
+    swift_commands,
+    swift_h_factor,
+    swift_parameter_file,
+    write_swift_ics,
+)
 from sphcourse.scenes import make_scene
+from sphcourse.solver.kernels import get_kernel
 
 F32 = 2.0 ** -24          # largest relative rounding error of a float32 (round to nearest)
 
