@@ -220,7 +220,8 @@ def machine():
             "numba": __import__("numba").__version__, "sphcourse": __version__}
 
 
-def markdown(res):
+def _md_sod_and_scaling(res):
+    """The 1-D tables: library against numpy, and the time per step against N."""
     s = res["sod_vs_reference"]
     sc = res["scaling"]
     lines = [
@@ -253,50 +254,69 @@ def markdown(res):
               "arithmetic (the fit is rough where the parallel kernels switch on, at "
               f"{PARALLEL_MIN_N} particles).",
               ""]
+    return lines
+
+
+def _md_sph_3d(s3):
+    """The 3-D SPH step table and its throughput target."""
+    lines = []
+    lines += ["**3-D SPH step (jittered lattice, "
+              f"{s3['neighbours_per_particle']:.0f} neighbours per particle; density, EOS, pressure, "
+              f"viscosity and neighbour search; best of {s3['rows'][0].get('best_of', 1)} runs)**", "",
+              "| particles | time per step (ms) | particle-steps / s | neighbour search (ms) "
+              "| density (ms) | pressure (ms) | viscosity (ms) |",
+              "|---|---|---|---|---|---|---|"]
+    for r in s3["rows"]:
+        part = r["per_part_ms"]
+        lines.append(f"| {r['particles']} | {r['time_per_step_s'] * 1e3:.1f} | "
+                     f"{r['particle_steps_per_s']:.3g} | "
+                     f"{part.get('neighbour_search', 0):.1f} | {part.get('density_summation', 0):.1f} | "
+                     f"{part.get('pressure_force', 0):.1f} | {part.get('monaghan_viscosity', 0):.1f} |")
+    big = [r for r in s3["rows"] if r["particles"] >= 90000]
+    if big:
+        ok = all(r["particle_steps_per_s"] >= 5e5 for r in big) and \
+            50 <= s3["neighbours_per_particle"] <= 60
+        lines += ["", f"Target: >= 5e5 particle-steps / s at N ~ 10^5 with 50-60 neighbours: "
+                      f"{'met' if ok else '**not met**'}."]
+    return lines
+
+
+def _md_threads(s3):
+    """The one-thread against all-threads table, its target and the load average."""
+    lines = []
+    lines += ["", "**Threads: the same steps on one thread and on all** (runs alternate; every "
+                  "step timed; the speed-up of the 10th percentile of the step times, with the "
+                  "fastest steps' and the medians' beside it; last column: a loop of pure "
+                  "arithmetic timed between the runs, what the machine's cores gave at the time)", "",
+              "| particles | steps timed | 1 thread, p10 (ms) | all threads, p10 (ms) "
+              "| speed-up (p10) | fastest | median | arithmetic reference |",
+              "|---|---|---|---|---|---|---|---|"]
+    for n, t in s3["threads"].items():
+        if "one_thread_step_s" not in t:            # results.json of an older version
+            continue
+        lines.append(f"| {n} | {t['steps_timed']} each | {t['one_thread_step_s']['p10'] * 1e3:.2f} | "
+                     f"{t['all_threads_step_s']['p10'] * 1e3:.2f} ({t['threads']}) | "
+                     f"**{t['speedup']:.2f}x** | {t['speedup_min']:.2f}x | "
+                     f"{t['speedup_median']:.2f}x | {t['reference_speedup']:.2f}x |")
+    rows = [t for n, t in s3["threads"].items() if int(n) >= 4000 and "one_thread_step_s" in t]
+    if rows:
+        met = all(t["speedup"] >= 1.8 for t in rows)
+        lines += ["", f"Target: all threads >= 1.8x one thread (2 cores) at every N >= 4000: "
+                      f"{'met' if met else '**not met**'}."]
+    la = s3.get("load_average")
+    if la:
+        lines += ["", f"Load average {', '.join(f'{v:.2f}' for v in la['start'])} at the start, "
+                      f"{', '.join(f'{v:.2f}' for v in la['end'])} at the end (other processes on the "
+                      "machine slow the threaded runs most)."]
+    return lines
+
+
+def markdown(res):
+    """``results.md`` from the measurements in ``results.json``."""
+    lines = _md_sod_and_scaling(res)
     s3 = res.get("sph_3d")
     if s3:
-        lines += ["**3-D SPH step (jittered lattice, "
-                  f"{s3['neighbours_per_particle']:.0f} neighbours per particle; density, EOS, pressure, "
-                  f"viscosity and neighbour search; best of {s3['rows'][0].get('best_of', 1)} runs)**", "",
-                  "| particles | time per step (ms) | particle-steps / s | neighbour search (ms) "
-                  "| density (ms) | pressure (ms) | viscosity (ms) |",
-                  "|---|---|---|---|---|---|---|"]
-        for r in s3["rows"]:
-            part = r["per_part_ms"]
-            lines.append(f"| {r['particles']} | {r['time_per_step_s'] * 1e3:.1f} | "
-                         f"{r['particle_steps_per_s']:.3g} | "
-                         f"{part.get('neighbour_search', 0):.1f} | {part.get('density_summation', 0):.1f} | "
-                         f"{part.get('pressure_force', 0):.1f} | {part.get('monaghan_viscosity', 0):.1f} |")
-        big = [r for r in s3["rows"] if r["particles"] >= 90000]
-        if big:
-            ok = all(r["particle_steps_per_s"] >= 5e5 for r in big) and \
-                50 <= s3["neighbours_per_particle"] <= 60
-            lines += ["", f"Target: >= 5e5 particle-steps / s at N ~ 10^5 with 50-60 neighbours: "
-                          f"{'met' if ok else '**not met**'}."]
-        lines += ["", "**Threads: the same steps on one thread and on all** (runs alternate; every "
-                      "step timed; the speed-up of the 10th percentile of the step times, with the "
-                      "fastest steps' and the medians' beside it; last column: a loop of pure "
-                      "arithmetic timed between the runs, what the machine's cores gave at the time)", "",
-                  "| particles | steps timed | 1 thread, p10 (ms) | all threads, p10 (ms) "
-                  "| speed-up (p10) | fastest | median | arithmetic reference |",
-                  "|---|---|---|---|---|---|---|---|"]
-        for n, t in s3["threads"].items():
-            if "one_thread_step_s" not in t:            # results.json of an older version
-                continue
-            lines.append(f"| {n} | {t['steps_timed']} each | {t['one_thread_step_s']['p10'] * 1e3:.2f} | "
-                         f"{t['all_threads_step_s']['p10'] * 1e3:.2f} ({t['threads']}) | "
-                         f"**{t['speedup']:.2f}x** | {t['speedup_min']:.2f}x | "
-                         f"{t['speedup_median']:.2f}x | {t['reference_speedup']:.2f}x |")
-        rows = [t for n, t in s3["threads"].items() if int(n) >= 4000 and "one_thread_step_s" in t]
-        if rows:
-            met = all(t["speedup"] >= 1.8 for t in rows)
-            lines += ["", f"Target: all threads >= 1.8x one thread (2 cores) at every N >= 4000: "
-                          f"{'met' if met else '**not met**'}."]
-        la = s3.get("load_average")
-        if la:
-            lines += ["", f"Load average {', '.join(f'{v:.2f}' for v in la['start'])} at the start, "
-                          f"{', '.join(f'{v:.2f}' for v in la['end'])} at the end (other processes on the "
-                          "machine slow the threaded runs most)."]
+        lines += _md_sph_3d(s3) + _md_threads(s3)
         lines.append("")
     if res.get("gravity_md"):
         lines += [res["gravity_md"], ""]

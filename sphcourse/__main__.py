@@ -4,11 +4,12 @@ Commands
 --------
 list
     Print every built-in scene with a one-line description.
-run SCENE [--set name=value ...] --output DIR [--overwrite] [--snapshot-every K] [--progress]
+run SCENE [--set name=value ...] --output DIR [--overwrite] [--checkpoint-every K] [--progress]
     Run a scene; write DIR/final.npz, DIR/summary.json, DIR/history.csv (energies,
     momentum and angular momentum at every step) and DIR/profiles.png (3-D:
-    also DIR/PlanetNNNN.dat). With --snapshot-every K a checkpoint of the whole state
-    is written every K steps to DIR/checkpoints/; a run that goes unstable writes
+    also DIR/PlanetNNNN.dat). With --checkpoint-every K a checkpoint of the whole state
+    is written every K steps to DIR/checkpoints/ (``--snapshot-every`` is a deprecated
+    name of the same option); a run that goes unstable writes
     its last good state to DIR/last_good.npz and the cause to DIR/unstable.json.
 run --resume DIR
     Continue an interrupted run from its last checkpoint (same result as an
@@ -173,6 +174,19 @@ def _write_unstable(out, exc):
         "cause": exc.cause, "message": str(exc)}), indent=2) + "\n")
 
 
+def _deprecated_checkpoint_flag(args):
+    """Map the old ``--snapshot-every K`` onto ``--checkpoint-every K``, saying so on stderr."""
+    old = getattr(args, "snapshot_every", None)
+    if old is None:
+        return
+    if args.checkpoint_every is not None and args.checkpoint_every != old:
+        raise ValueError(f"--snapshot-every {old} and --checkpoint-every {args.checkpoint_every} disagree; "
+                         "give only --checkpoint-every")
+    print("warning: --snapshot-every is deprecated: it sets the checkpoint interval; "
+          "use --checkpoint-every", file=sys.stderr)
+    args.checkpoint_every = old
+
+
 def _cmd_run(args):
     import matplotlib
 
@@ -182,18 +196,20 @@ def _cmd_run(args):
     from sphcourse.solver.engine import Checkpoints, SimulationUnstable, latest_checkpoint, run
     from sphcourse.scenes import make_scene
 
+    _deprecated_checkpoint_flag(args)
     resume_from = None
     if args.resume is not None:
-        if args.scene or args.set or args.output or args.snapshot_every:
-            raise ValueError("--resume DIR takes the scene, its settings and the snapshot interval "
-                             "from DIR/run.json; give no scene, --set, --output or --snapshot-every")
+        if args.scene or args.set or args.output or args.checkpoint_every:
+            raise ValueError("--resume DIR takes the scene, its settings and the checkpoint interval "
+                             "from DIR/run.json; give no scene, --set, --output or --checkpoint-every")
         out = Path(args.resume)
         if not (out / "run.json").is_file():
-            raise ValueError(f"{out} holds no resumable run (no run.json; start runs with --snapshot-every K)")
+            raise ValueError(f"{out} holds no resumable run (no run.json; start runs with --checkpoint-every K)")
         if (out / "summary.json").exists():
             raise ValueError(f"the run in {out} has already finished (summary.json); nothing to resume")
         saved = json.loads((out / "run.json").read_text())
-        scene_name, settings, every = saved["scene"], saved["settings"], saved["snapshot_every"]
+        scene_name, settings = saved["scene"], saved["settings"]
+        every = saved.get("checkpoint_every", saved.get("snapshot_every"))   # (the old key)
         scene = make_scene(scene_name, settings)
         resume_from = latest_checkpoint(out / "checkpoints")
     else:
@@ -203,9 +219,9 @@ def _cmd_run(args):
         if out.exists() and (not out.is_dir() or any(out.iterdir())) and not args.overwrite:
             raise ValueError(f"output folder {out} already holds files; choose another or pass --overwrite")
         settings = _parse_settings(args.set)
-        every = args.snapshot_every
+        every = args.checkpoint_every
         if every is not None and every < 1:
-            raise ValueError(f"--snapshot-every must be a positive integer, got {every}")
+            raise ValueError(f"--checkpoint-every must be a positive integer, got {every}")
         scene = make_scene(args.scene, settings)
         scene_name = args.scene
         if every:
@@ -213,7 +229,7 @@ def _cmd_run(args):
                 shutil.rmtree(out) if out.is_dir() else out.unlink()
             out.mkdir(parents=True)
             (out / "run.json").write_text(json.dumps(
-                {"scene": scene_name, "settings": settings, "snapshot_every": every,
+                {"scene": scene_name, "settings": settings, "checkpoint_every": every,
                  "sphcourse": __import__("sphcourse").__version__}, indent=2) + "\n")
     checkpoints = Checkpoints(out / "checkpoints", every) if every else None
     show = args.progress if args.progress is not None else sys.stderr.isatty()
@@ -341,9 +357,11 @@ def build_parser():
                    help="override a scene parameter (repeatable)")
     p.add_argument("--output", metavar="DIR", help="folder for the results")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output folder")
-    p.add_argument("--snapshot-every", type=int, metavar="K", default=None,
+    p.add_argument("--checkpoint-every", type=int, metavar="K", default=None,
                    help="write a checkpoint of the whole state every K steps to DIR/checkpoints/ "
                         "(and DIR/run.json), so that --resume DIR can continue the run")
+    p.add_argument("--snapshot-every", type=int, metavar="K", default=None, dest="snapshot_every",
+                   help="deprecated name of --checkpoint-every (it never wrote snapshots)")
     p.add_argument("--resume", metavar="DIR", default=None,
                    help="continue an interrupted run from its last checkpoint in DIR")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,

@@ -113,7 +113,7 @@ def test_killed_run_resumes_to_the_uninterrupted_result(tmp_path):
     assert cli(*args, "--output", str(ref)).returncode == 0
     out = tmp_path / "killed"
     proc = subprocess.Popen([sys.executable, "-m", "sphcourse", *args, "--output", str(out),
-                             "--snapshot-every", "200"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                             "--checkpoint-every", "200"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     first = out / "checkpoints" / "checkpoint_0000200.npz"
     deadline = time.monotonic() + 300
     while not first.exists() and proc.poll() is None and time.monotonic() < deadline:
@@ -181,3 +181,16 @@ def test_planet_relax_with_n_generates_the_planet(tmp_path):
     assert "generated" in s["scene"]["description"]
     res = cli("run", "planet-relax", "--set", "n=-5", "--output", str(tmp_path / "bad"))
     assert res.returncode == 2 and "n must be a non-negative integer" in res.stderr
+
+
+def test_old_snapshot_every_flag_still_sets_checkpoints_and_says_it_is_deprecated(tmp_path):
+    """``--snapshot-every`` (the old, misleading name) works as ``--checkpoint-every`` with a warning."""
+    out = tmp_path / "old"
+    res = cli("run", "sod-lab", "--set", "n_steps=4", "--output", str(out), "--snapshot-every", "2")
+    assert res.returncode == 0, res.stderr
+    assert "--snapshot-every is deprecated" in res.stderr and "--checkpoint-every" in res.stderr
+    assert json.loads((out / "run.json").read_text())["checkpoint_every"] == 2
+    assert sorted(p.name for p in (out / "checkpoints").glob("checkpoint_*.npz"))
+    res = cli("run", "sod-lab", "--output", str(tmp_path / "both"), "--snapshot-every", "2",
+              "--checkpoint-every", "3")
+    assert res.returncode == 2 and "disagree" in res.stderr
