@@ -427,3 +427,10 @@ def test_more_density_mistakes_are_named():
     assert rep.codes == {"density-nan"} and "has 1 values that are not finite" in str(rep)
     rep = check_density(lambda x, m, h: x.no_such_attribute)
     assert rep.codes == {"call-error"} and "AttributeError" in str(rep)
+
+
+def test_a_derivative_that_is_zero_everywhere_is_explained_not_a_crash():
+    """A zero dW/dr has no constant factor to divide by: the check names the mistake."""
+    rep = check_kernel_gradient(lambda r, h: 0.0 * r)
+    assert not rep.ok and "gradient-zero" in rep.codes
+    assert "zero everywhere" in str(rep)

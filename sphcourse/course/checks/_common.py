@@ -301,6 +301,10 @@ def sigma_diagnosis(c: float, kernel: Any, dim: int, thing: str = "W",
     left out, another dimension's, the 1-D half-line one, divided by it) or, failing
     those, the factor to multiply by.
     """
+    if c == 0:                       # no factor can fix a function that is zero everywhere
+        shape = "f(q)" if thing == "W" else "f'(q)"
+        return ("zero", f"your {thing} is zero everywhere: it must follow {shape} of the kernel, "
+                "which is not 0 inside the support.")
     formula = (f"dW/dr = sigma_{dim} / h^{dim + 1} f'(q)" if thing == "dW/dr"
                else f"W = sigma_{dim} / h^{dim} f(q)")
     says = (f"your {thing} integrates to {fmt(c)} in {dim}-D, not 1" if integral

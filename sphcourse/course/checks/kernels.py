@@ -157,9 +157,9 @@ def _recognise(k: _Sampled) -> None:
     k.matched = next((kern for kern in candidates if np.max(np.abs(shape - k.shape_of(kern))) < 1e-6), None)
     matched = k.matched
     if matched is not None and ref is not None and matched.name != ref.name:
-        k.rep.note("other-kernel", f"this is {KERNEL_TITLE[matched.name]}, not "
+        k.rep.note("other-kernel", f"this is {KERNEL_TITLE.get(matched.name, matched.name)}, not "
                    f"{KERNEL_TITLE.get(ref.name, ref.name)}; it was checked as "
-                   f"{KERNEL_TITLE[matched.name]}.")
+                   f"{KERNEL_TITLE.get(matched.name, matched.name)}.")
     elif matched is not None:
         k.rep.passed.append(f"the shape of {KERNEL_TITLE.get(matched.name, matched.name)}")
     elif ref is not None and not _support_convention(k):
