@@ -3,8 +3,8 @@ uninterrupted run (fixed and adaptive steps, with and without a Verlet skin, wit
 import numpy as np
 import pytest
 
-from sphcourse.solver.engine import Checkpoints, SceneError, latest_checkpoint, load_checkpoint, run
 from sphcourse.scenes import make_scene
+from sphcourse.solver.engine import Checkpoints, SceneError, latest_checkpoint, load_checkpoint, run
 
 
 class Interrupt(Exception):
@@ -49,7 +49,7 @@ def test_resume_gives_the_uninterrupted_result(tmp_path, name, make, stop, every
     resumed = run(make(), resume=last)
     _same(full, resumed)
     assert len(resumed.snapshots) == len(full.snapshots)
-    for a, b in zip(full.snapshots, resumed.snapshots):
+    for a, b in zip(full.snapshots, resumed.snapshots, strict=True):
         assert a["t"] == b["t"] and np.array_equal(a["x"], b["x"])
 
 

@@ -5,9 +5,9 @@ import sys
 import numpy as np
 import pytest
 
+from sphcourse.scenes import make_scene
 from sphcourse.solver.effects import EFFECTS, effect_class, make_effect
 from sphcourse.solver.engine import Particles, Scene, SceneError, SimulationUnstable, TimeControl, run
-from sphcourse.scenes import make_scene
 
 
 def tube_particles(n=60):
@@ -18,7 +18,8 @@ def tube_particles(n=60):
 def test_pressure_without_eos_is_refused_naming_the_missing_piece():
     scene = Scene("bad", tube_particles(), ["density_summation", "pressure_force"],
                   TimeControl(dt=1e-3, n_steps=2))
-    with pytest.raises(SceneError, match=r"effect 'pressure_force' needs field 'p' \(pressure \(Pa\)\).*add 'ideal_gas' before it"):
+    with pytest.raises(SceneError, match=r"effect 'pressure_force' needs field 'p' \(pressure \(Pa\)\)"
+                                         r".*add 'ideal_gas' before it"):
         scene.plan()
 
 
@@ -32,7 +33,8 @@ def test_viscosity_without_sound_speed_is_refused():
 def test_eos_before_density_is_refused():
     scene = Scene("bad", tube_particles(), ["ideal_gas", "density_summation", "pressure_force"],
                   TimeControl(dt=1e-3, n_steps=2))
-    with pytest.raises(SceneError, match=r"'ideal_gas' needs field 'rho'.*add 'density_summation'.* before it"):
+    with pytest.raises(SceneError,
+                       match=r"'ideal_gas' needs field 'rho'.*add 'density_summation'.* before it"):
         scene.plan()
 
 
@@ -40,7 +42,8 @@ def test_no_force_and_missing_energy_refused():
     with pytest.raises(SceneError, match="no effect produces an acceleration"):
         Scene("bad", tube_particles(), ["density_summation"], TimeControl(dt=1e-3, n_steps=1)).plan()
     p = Particles(x=np.linspace(0, 1, 10), m=0.1, h=0.2)          # no internal energy
-    with pytest.raises(SceneError, match=r"'ideal_gas' needs field 'e'.*give the particles an internal energy"):
+    with pytest.raises(SceneError,
+                       match=r"'ideal_gas' needs field 'e'.*give the particles an internal energy"):
         Scene("bad", p, ["density_summation", "ideal_gas", "pressure_force"],
               TimeControl(dt=1e-3, n_steps=1)).plan()
 
@@ -69,8 +72,10 @@ def test_unknown_names_and_parameters_refused_loudly():
     known = ", ".join(sorted(EFFECTS))
     with pytest.raises(SceneError, match=f"unknown effect 'magnetism'; known effects: {known}$"):
         Scene("s", tube_particles(), ["magnetism"], TimeControl(dt=1e-3, n_steps=1))
-    with pytest.raises(SceneError, match=r"unknown parameter\(s\) 'alpah'; known parameters: alpha, beta, eps"):
-        Scene("s", tube_particles(), [("monaghan_viscosity", {"alpah": 1.0})], TimeControl(dt=1e-3, n_steps=1))
+    with pytest.raises(SceneError,
+                       match=r"unknown parameter\(s\) 'alpah'; known parameters: alpha, beta, eps"):
+        Scene("s", tube_particles(), [("monaghan_viscosity", {"alpah": 1.0})],
+              TimeControl(dt=1e-3, n_steps=1))
     with pytest.raises(TypeError, match="parameter 'gamma' must be of type float"):
         make_effect("ideal_gas", gamma="1.4")
     with pytest.raises(ValueError, match="parameter 'gamma' must be > 1"):
@@ -173,7 +178,8 @@ print(json.dumps(out))
         assert out[scene]["called"] == out[scene]["declared"]
     assert "monaghan_viscosity" not in out["sod-lab-inviscid"]["called"]
     loaded = out["modules"]
-    assert "sphcourse.solver.gravity" not in loaded and "sphcourse.solver.effects.gravity" not in loaded, loaded
+    assert "sphcourse.solver.gravity" not in loaded, loaded
+    assert "sphcourse.solver.effects.gravity" not in loaded, loaded
     assert "sphcourse.solver.effects.viscosity" in loaded        # the check does see lazily loaded effects
 
 
@@ -278,16 +284,67 @@ def test_state_check_matches_numpy_on_special_values(parallel, floor):
                 assert check(a, floor) == expect, (n, where, val)
 
 
+def _threads_used(n_threads):
+    """Set numba to ``n_threads`` threads; how many distinct threads a prange then runs on.
+
+    The largest count of a few tries: a work-stealing threading layer (tbb) may let one
+    thread take every item of a single short loop.
+    """
+    import numba
+
+    numba.set_num_threads(n_threads)
+    assert numba.get_num_threads() == n_threads
+    seen = 0
+    for _ in range(5):
+        ids, _work = _thread_ids(64)
+        seen = max(seen, len(set(ids.tolist())))
+        if seen >= n_threads:
+            break
+    return seen
+
+
+def _make_thread_probe():
+    import numba
+
+    @numba.njit(parallel=True, cache=False)
+    def probe(n):
+        ids = np.empty(n, np.int64)
+        work = np.empty(n)
+        for i in numba.prange(n):
+            acc = 0.0
+            for k in range(20000):             # enough work per item that every thread gets some
+                acc += np.sqrt(k + i)
+            work[i] = acc
+            ids[i] = numba.get_thread_id()
+        return ids, work
+    return probe
+
+
+_thread_ids = _make_thread_probe()
+
+
+def _need_two_threads():
+    import numba
+
+    if numba.config.DISABLE_JIT:
+        pytest.skip("NUMBA_DISABLE_JIT=1: prange runs serially, there is no second thread to compare")
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip(f"numba has {numba.config.NUMBA_NUM_THREADS} thread (a 1-core runner?): "
+                    "1 and 2 threads cannot be compared")
+
+
 @pytest.mark.parametrize("d", [1, 2, 3])
 def test_conserved_sums_match_fsum_and_not_the_thread_count(d):
     """The run's totals (grouped, compensated, blockwise) agree with math.fsum of the same
     terms to a few ulp of the sum of their magnitudes; serial and parallel versions (and
-    any thread count) give the same bits."""
+    1 and 2 threads, checked to be really used) give the same bits."""
     import math
 
     import numba
 
-    from sphcourse.solver.engine import _conserved_sums_parallel, _conserved_sums_serial
+    from sphcourse.solver.engine import _BOOK_BLOCK, _conserved_sums_parallel, _conserved_sums_serial
+
+    _need_two_threads()
 
     rng = np.random.default_rng(d)
     n = 20011
@@ -308,10 +365,11 @@ def test_conserved_sums_match_fsum_and_not_the_thread_count(d):
     for q, t in enumerate(terms):
         scale = float(np.abs(t).sum())
         assert abs(got[q] - math.fsum(t)) <= 8 * np.finfo(float).eps * scale, q
+    assert n > 2 * _BOOK_BLOCK                     # at least two blocks: work for two threads
     threads = numba.get_num_threads()
     try:
-        for nt in sorted({1, threads}):
-            numba.set_num_threads(nt)
+        for nt in sorted({1, 2, threads}):
+            assert _threads_used(nt) == nt, f"asked for {nt} threads, a prange ran on a different number"
             assert np.array_equal(_conserved_sums_parallel(m, x, v, e, phi, True, True), got)
     finally:
         numba.set_num_threads(threads)

@@ -12,16 +12,19 @@ times every effect and the neighbour search separately.
 from __future__ import annotations
 
 import math
+import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
-from sphcourse.solver.effects import FIELDS, PROVIDERS, Context, Effect, make_effect
+from sphcourse.solver._jit import PARALLEL_MIN_STREAM, jit, pick, prange, serial_and_parallel
+from sphcourse.solver.effects import FIELDS, Context, Effect, make_effect, providers
 from sphcourse.solver.integrators import get_integrator
 from sphcourse.solver.kernels import get_kernel
 from sphcourse.solver.neighbours import SEARCHES, as_positions, neighbour_lists
-from sphcourse.solver._jit import PARALLEL_MIN_STREAM, jit, pick, prange, serial_and_parallel
 
 __all__ = ["Particles", "TimeControl", "Snapshots", "Scene", "SceneError", "SimulationUnstable",
            "RunResult", "run", "Checkpoints", "save_checkpoint", "load_checkpoint", "latest_checkpoint"]
@@ -94,8 +97,9 @@ class Particles:
             try:
                 arr = np.ascontiguousarray(np.broadcast_to(np.asarray(value, dtype=np.float64), (n,))).copy()
             except (TypeError, ValueError):
+                got = np.shape(value) if np.ndim(value) else repr(value)
                 raise SceneError(f"particle field {name!r} must be a number or {n} numbers (one per "
-                                 f"particle), got {np.shape(value) if np.ndim(value) else repr(value)}") from None
+                                 f"particle), got {got}") from None
             if not np.all(np.isfinite(arr)):
                 raise SceneError(f"particle field {name!r} contains NaN or inf")
             if name in ("m", "h") and np.any(arr <= 0):
@@ -107,11 +111,13 @@ class Particles:
             raise SceneError("particle field 'v' contains NaN or inf")
 
     @property
-    def n(self):
+    def n(self) -> int:
+        """Number of particles."""
         return self.fields["x"].shape[0]
 
     @property
-    def dim(self):
+    def dim(self) -> int:
+        """Number of space dimensions."""
         return self.fields["x"].shape[1]
 
 
@@ -173,10 +179,12 @@ class TimeControl:
                 raise SceneError("time control: with a fixed dt give exactly one of n_steps and t_end")
 
     @property
-    def adaptive(self):
+    def adaptive(self) -> bool:
+        """Whether the step is adaptive (a ``cfl`` number was given)."""
         return self.cfl is not None
 
-    def describe(self):
+    def describe(self) -> dict:
+        """The settings that were given, as a plain dict for run summaries."""
         return {k: getattr(self, k) for k in ("dt", "n_steps", "t_end", "cfl", "dt_max",
                                                 "stop_kinetic_fraction", "stop_after")
                 if getattr(self, k) is not None and getattr(self, k) != 0.0}
@@ -290,7 +298,19 @@ class Scene:
         except (TypeError, ValueError) as exc:
             raise SceneError(str(exc)) from None
 
-    def plan(self):
+    def _missing(self, eff, f):
+        """The SceneError for effect ``eff`` needing a field ``f`` that nothing before it provides."""
+        hint = providers().get(f)
+        if f == "e":
+            fix = "give the particles an internal energy e"
+        elif hint:
+            fix = f"add {' or '.join(repr(h) for h in hint)} before it"
+        else:
+            fix = "no registered effect provides it"
+        return SceneError(f"scene {self.name!r}: effect {eff.name!r} needs field {f!r} ({FIELDS[f][1]}), "
+                          f"which neither the particles nor an earlier effect provide; {fix}")
+
+    def plan(self) -> Plan:
         """Check the scene and return its :class:`Plan`; raise :class:`SceneError` if it cannot run."""
         available = {f for f in PARTICLE_FIELDS if f in self.particles.fields}
         fields = sorted(available)
@@ -302,17 +322,7 @@ class Scene:
             seen.add(eff.name)
             for f in eff.needs:
                 if f not in available:
-                    hint = PROVIDERS.get(f)
-                    if f == "e":
-                        fix = "give the particles an internal energy e"
-                    elif hint:
-                        fix = f"add {' or '.join(repr(h) for h in hint)} before it"
-                    else:
-                        fix = "no registered effect provides it"
-                    raise SceneError(
-                        f"scene {self.name!r}: effect {eff.name!r} needs field {f!r} "
-                        f"({FIELDS[f][1]}), which neither the particles nor an earlier effect "
-                        f"provide; {fix}")
+                    raise self._missing(eff, f)
             for f in eff.provides:
                 if f not in available:
                     available.add(f)
@@ -347,7 +357,8 @@ class Scene:
                     uses_neighbours=uses, search_radius_factor=self.kernel.support,
                     first_list_at=first, rebuild_before=tuple(rebuild))
 
-    def describe(self):
+    def describe(self) -> dict:
+        """The scene as a plain dict: for run summaries, and to tell checkpoints of other scenes."""
         return {
             "name": self.name,
             "description": self.description,
@@ -384,11 +395,13 @@ class RunResult:
     #: why the run ended early (stop rule), or None if it ran to its end
     stopped_by: str | None = None
 
-    def energy_drift(self):
+    def energy_drift(self) -> float:
+        """Relative change of the total energy over the run (absolute if it started at 0)."""
         e = self.history["E_total"]
         return float((e[-1] - e[0]) / abs(e[0])) if e[0] != 0 else float(e[-1] - e[0])
 
-    def diagnostics(self):
+    def diagnostics(self) -> dict:
+        """Initial and final totals (mass, momentum, energies) and the energy drift, as plain numbers."""
         h = self.history
         return {
             "mass_initial": float(h["mass"][0]), "mass_final": float(h["mass"][-1]),
@@ -402,7 +415,8 @@ class RunResult:
             "energy_drift_relative": self.energy_drift(),
         }
 
-    def summary(self):
+    def summary(self) -> dict:
+        """Everything about the run as a plain dict: scene, steps, timings, diagnostics, reports."""
         return {
             "scene": self.scene.describe(),
             "t_final": self.t,
@@ -418,7 +432,7 @@ class RunResult:
             "wall_time_per_part_s": self.timings,
             "diagnostics": self.diagnostics(),
             **({"effect_reports": reports} if (reports := {
-                e.name: e.report() for e in self.scene.effects if hasattr(e, "report")}) else {}),
+                e.name: rep for e in self.scene.effects if (rep := e.report())}) else {}),
         }
 
 
@@ -443,8 +457,10 @@ def _neumaier_add(s, c, q, val):
 
 
 def _conserved_sums(m, x, v, e, phi, use_e, use_phi):
-    """Mass, kinetic, internal and potential energy, momentum and angular momentum, summed
-    with Neumaier's compensation (more accurate than numpy's pairwise sums).
+    """The run's totals, summed with Neumaier's compensation.
+
+    Mass, kinetic, internal and potential energy, momentum and angular momentum: more
+    accurate than numpy's pairwise sums.
 
     Groups of :data:`_GROUP` particles are summed plainly and the group sums compensated;
     the particles are taken in fixed blocks of :data:`_BOOK_BLOCK` (in parallel), whose
@@ -511,9 +527,9 @@ def _signal_speed(state, scene):
     """Per particle: the sound speed plus every effect's extra signal speed (viscosity)."""
     vsig = state["c"].copy()
     for eff in scene.effects:
-        extra = getattr(eff, "signal_speed", None)
+        extra = eff.signal_speed(state)
         if extra is not None:
-            vsig += extra(state)
+            vsig += extra
     return vsig
 
 
@@ -587,8 +603,9 @@ _SIGN = np.uint64(0x8000000000000000)
 
 
 def _all_good(a, floor):
-    """True if every value of the float64 array ``a`` (1-D) is finite and (floor 1: > 0;
-    floor 2: >= 0; 0: any).
+    """Whether every value of the 1-D float64 array ``a`` is finite and above its floor.
+
+    The floor is 1: > 0; 2: >= 0; 0: any.
 
     Tested on the bit patterns: inf and NaN have every exponent bit set; a number is < 0
     if its sign bit is set and it is not -0.0, and <= 0 also if it is +0.0. Integer tests
@@ -608,10 +625,7 @@ def _all_good(a, floor):
             elif floor == 2:
                 bad |= w > _SIGN
         ok[b] = not bad
-    for b in range(nb):
-        if not ok[b]:
-            return False
-    return True
+    return ok.all()
 
 
 _all_good_serial, _all_good_parallel = serial_and_parallel(_all_good)
@@ -665,20 +679,17 @@ class Checkpoints:
     every: int = 100
 
     def __post_init__(self):
-        from pathlib import Path
-
         if isinstance(self.every, bool) or not isinstance(self.every, (int, np.integer)) or self.every < 1:
             raise SceneError(f"checkpoints: every must be a positive integer, got {self.every!r}")
         self.directory = Path(self.directory)
 
-    def path(self, step):
+    def path(self, step: int) -> Path:
+        """The file of the checkpoint at ``step``."""
         return self.directory / f"checkpoint_{step:07d}.npz"
 
 
 def latest_checkpoint(directory):
     """The checkpoint with the highest step number in ``directory``, or None."""
-    from pathlib import Path
-
     found = sorted(Path(directory).glob("checkpoint_*.npz"))
     return found[-1] if found else None
 
@@ -692,8 +703,6 @@ def _scene_key(scene):
 def save_checkpoint(path, scene, *, step, t, state, history, dts, limiter, snapshots=(), lists=None):
     """Write a checkpoint file (see :class:`Checkpoints`); returns its path."""
     import json
-    import os
-    from pathlib import Path
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -744,12 +753,266 @@ def load_checkpoint(path, scene=None):
     return out
 
 
-def run(scene, check=True, progress=None, checkpoints=None, resume=None):
+def _empty_history():
+    return {"t": [], "mass": [], "momentum": [], "angular_momentum": [], "E_kinetic": [],
+            "E_internal": [], "E_potential": [], "E_total": []}
+
+
+@dataclass
+class _NeighbourCache:
+    """The run's neighbour lists and, with a Verlet skin, where they were built."""
+
+    nbrs: object = None
+    x: np.ndarray | None = None
+    h: np.ndarray | None = None
+    builds: int = 0
+    uses: int = 0
+
+
+@dataclass
+class _Run:
+    """The mutable state of one :func:`run`, shared by its steps.
+
+    ``state`` holds the allocated fields; ``evaluating`` the seconds spent in
+    :meth:`evaluate` (to separate the integrator's own share of the time); ``good``
+    the buffers that keep the state before a step (reused from step to step).
+    """
+
+    scene: Scene
+    plan: Plan
+    state: dict
+    ctx: Context
+    timings: dict
+    lists: _NeighbourCache = field(default_factory=_NeighbourCache)
+    history: dict = field(default_factory=_empty_history)
+    snapshots: list = field(default_factory=list)
+    dts: list = field(default_factory=list)
+    limiter: dict = field(default_factory=lambda: {"courant": 0, "acceleration": 0, "energy": 0,
+                                                   "dt_max": 0})
+    step: int = 0
+    t: float = 0.0
+    evaluating: float = 0.0
+    stopped_by: str | None = None
+    good: dict = field(default_factory=dict)
+
+    def neighbours(self):
+        """Current neighbour lists: rebuilt unless the skin still covers every needed pair."""
+        lists, state, plan = self.lists, self.state, self.plan
+        skin = self.scene.neighbour_skin
+        lists.uses += 1
+        if lists.nbrs is not None and skin > 0:
+            moved = float(np.max(np.abs(state["x"] - lists.x).sum(axis=1)))   # >= |dx|
+            if (moved <= 0.25 * skin * plan.search_radius_factor * float(lists.h.min())
+                    and np.all(state["h"] <= (1 + 0.5 * skin) * lists.h)):
+                return lists.nbrs
+        lists.nbrs = neighbour_lists(state["x"], state["h"] * (1 + skin),
+                                     plan.search_radius_factor, self.scene.neighbours)
+        if skin > 0:
+            lists.x = state["x"].copy()
+            lists.h = state["h"].copy()
+        lists.builds += 1
+        return lists.nbrs
+
+    def evaluate(self):
+        """Zero the derivatives and run every effect in order (the integrators call this)."""
+        t_eval = time.perf_counter()
+        plan, state, timings = self.plan, self.state, self.timings
+        for f in plan.derivative_fields:
+            state[f][...] = 0.0
+        nbrs = None
+        for k, eff in enumerate(self.scene.effects):
+            if k == plan.first_list_at or k in plan.rebuild_before:   # first user, or h changed
+                t0 = time.perf_counter()
+                nbrs = self.neighbours()
+                timings["neighbour_search"] += time.perf_counter() - t0
+            t0 = time.perf_counter()
+            eff.compute(state, nbrs, self.ctx)
+            timings[eff.name] += time.perf_counter() - t0
+        self.evaluating += time.perf_counter() - t_eval
+
+    def record(self):
+        """Append the conserved totals of the current state to the history."""
+        mass, mom, ek, ei, ep, ang = _conserved(self.state, self.plan.evolve_e)
+        hist = self.history
+        hist["t"].append(self.t)
+        hist["mass"].append(mass)
+        hist["momentum"].append(mom)
+        hist["angular_momentum"].append(ang)
+        hist["E_kinetic"].append(ek)
+        hist["E_internal"].append(ei)
+        hist["E_potential"].append(ep)
+        hist["E_total"].append(ek + ei + ep)
+
+    def snapshot(self):
+        """Keep a copy of the fields the scene's :class:`Snapshots` asks for."""
+        self.snapshots.append({"t": self.t, **{f: self.state[f].copy() for f in self.scene.outputs.fields}})
+
+    def keep_last_good(self):
+        """Copy the state into the reused buffers of the last good state; returns them."""
+        for k, val in self.state.items():
+            if k not in self.good or self.good[k].shape != val.shape:
+                self.good[k] = np.empty_like(val)
+            np.copyto(self.good[k], val)
+        return self.good
+
+    def write_checkpoint(self, checkpoints):
+        """Write the whole run state to ``checkpoints.path(step)``."""
+        lists = self.lists
+        kept = (lists.x, lists.h) if self.scene.neighbour_skin > 0 and lists.x is not None else None
+        save_checkpoint(checkpoints.path(self.step), self.scene, step=self.step, t=self.t,
+                        state=self.state, history=self.history, dts=self.dts, limiter=self.limiter,
+                        snapshots=self.snapshots, lists=kept)
+
+
+def _allocate(scene, plan, saved):
+    """The run's state: every field of the plan, from the checkpoint, the particles or zeros."""
+    n, d = scene.particles.n, scene.particles.dim
+
+    def zeros(f):
+        return np.zeros((n, d)) if FIELDS[f][0] == "vector" else np.zeros(n)
+
+    state = {}
+    for f in plan.fields:
+        if saved is not None:
+            state[f] = saved["state"][f]
+        elif f in scene.particles.fields:
+            state[f] = scene.particles.fields[f].copy()
+        else:
+            state[f] = zeros(f)
+    for f in plan.derivative_fields:
+        state[f] = saved["state"][f] if saved is not None else zeros(f)
+    timings = {e.name: 0.0 for e in scene.effects}
+    if plan.uses_neighbours:
+        timings["neighbour_search"] = 0.0
+    timings["integrator"] = 0.0
+    return _Run(scene=scene, plan=plan, state=state, ctx=Context(kernel=scene.kernel, dim=d),
+                timings=timings)
+
+
+def _start(r, check):
+    """A fresh run: the derivatives of the initial state, its check, totals and snapshot."""
+    r.evaluate()
+    r.evaluating = 0.0
+    if check:
+        _check_state(r.state, r.plan, 0, 0.0, {k: v.copy() for k, v in r.state.items()}, r.scene, 0.0)
+    r.t = 0.0
+    r.step = 0
+    r.record()
+    if r.scene.outputs is not None:
+        r.snapshot()
+
+
+def _restore(r, saved):
+    """A resumed run: step, time, history, time steps, snapshots and lists from the checkpoint."""
+    r.step, r.t = saved["step"], saved["t"]
+    for k in r.history:
+        r.history[k] = list(saved["history"][k])
+    r.dts = list(saved["dts"])
+    r.limiter.update(saved["limiter"])
+    r.snapshots.extend(saved["snapshots"])
+    if saved["lists"] is not None and r.plan.uses_neighbours:
+        # the lists the uninterrupted run holds now: built at the saved positions
+        lists = r.lists
+        lists.x, lists.h = saved["lists"]
+        lists.nbrs = neighbour_lists(lists.x, lists.h * (1 + r.scene.neighbour_skin),
+                                     r.plan.search_radius_factor, r.scene.neighbours)
+
+
+def _next_dt(r):
+    """The next time step, or None when the time control says the run is over."""
+    tc = r.scene.time
+    if tc.n_steps is not None:
+        return None if r.step >= tc.n_steps else tc.dt
+    remaining = tc.t_end - r.t
+    if remaining <= 1e-12 * tc.t_end:
+        return None
+    if tc.adaptive:
+        limits = _dt_limits(r.state, r.scene, tc.cfl)
+        k = int(np.argmin(limits))
+        dt = limits[k]
+        r.limiter[("courant", "acceleration", "energy")[k]] += 1
+    else:
+        dt = tc.dt
+    if tc.dt_max is not None and dt > tc.dt_max:
+        dt = tc.dt_max
+        if tc.adaptive:
+            r.limiter["dt_max"] += 1
+    if dt >= remaining * (1 - 1e-9):
+        dt = remaining
+    if not (dt > 0 and math.isfinite(dt)) or (tc.adaptive and dt < DT_COLLAPSE * tc.t_end):
+        raise _collapsed(r.state, r.scene, r.step + 1, r.t, dt)
+    return dt
+
+
+def _advance(r, step_fn, dt, check):
+    """One integrator step of ``dt``: the new state, checked, and its totals recorded."""
+    last_good = r.keep_last_good() if check else None   # the state before the step
+    t0 = time.perf_counter()
+    step_fn(r.state, dt, r.evaluate, r.plan.evolve_e)
+    r.timings["integrator"] += time.perf_counter() - t0
+    r.step += 1
+    tc = r.scene.time
+    r.t = r.step * tc.dt if tc.n_steps is not None else r.t + dt
+    if check:
+        _check_state(r.state, r.plan, r.step, r.t, last_good, r.scene, dt)
+    r.dts.append(dt)
+    r.record()
+
+
+def _stop_rule(r):
+    """True (and ``r.stopped_by`` set) once the time control's kinetic-energy rule stops the run."""
+    tc, hist = r.scene.time, r.history
+    if tc.stop_kinetic_fraction is not None and r.t >= tc.stop_after and \
+            hist["E_kinetic"][-1] < tc.stop_kinetic_fraction * abs(hist["E_potential"][-1]):
+        r.stopped_by = (f"E_kin / |E_pot| = {hist['E_kinetic'][-1] / abs(hist['E_potential'][-1]):.2e}"
+                        f" < {tc.stop_kinetic_fraction:g} at t = {r.t:.6g}")
+        return True
+    return False
+
+
+def _step_loop(r, check, progress, checkpoints):
+    """Step until the time control (or its stop rule) ends the run."""
+    step_fn = get_integrator(r.scene.integrator)
+    keep = r.scene.outputs
+    while (dt := _next_dt(r)) is not None:
+        _advance(r, step_fn, dt, check)
+        if keep is not None and r.step % keep.every == 0:
+            r.snapshot()
+        if checkpoints is not None and r.step % checkpoints.every == 0:
+            r.write_checkpoint(checkpoints)
+        if progress is not None:
+            progress(r.step, r.t)
+        if _stop_rule(r):
+            break
+
+
+def _finish(r, wall0):
+    """The :class:`RunResult`: the last snapshot, the timings and the history as arrays."""
+    if r.scene.outputs is not None and r.snapshots[-1]["t"] != r.t:
+        r.snapshot()
+    wall = time.perf_counter() - wall0
+    # the integrator's time includes the evaluations it called; report its own share
+    r.timings["integrator"] = max(r.timings["integrator"] - r.evaluating, 0.0)
+    history = {k: np.array(v) for k, v in r.history.items()}
+    plan = r.plan
+    return RunResult(scene=r.scene, state=r.state, t=r.t, steps=r.step, dts=np.array(r.dts),
+                     history=history, timings=r.timings, wall_time=wall,
+                     allocated=plan.fields + plan.derivative_fields, snapshots=r.snapshots,
+                     dt_limited_by=r.limiter if r.scene.time.adaptive else {},
+                     neighbour_builds=(r.lists.builds, r.lists.uses), stopped_by=r.stopped_by)
+
+
+def run(scene: Scene, check: bool = True, progress: Callable[[int, float], object] | None = None,
+        checkpoints: Checkpoints | None = None, resume: str | os.PathLike | None = None) -> RunResult:
     """Run a :class:`Scene` to its end and return a :class:`RunResult`.
+
+    The run goes plan (:meth:`Scene.plan`) -> allocate the fields -> the initial
+    evaluation (or the state of the checkpoint) -> the step loop -> the result.
 
     Parameters
     ----------
     scene : Scene
+        The simulation to run.
     check : bool
         Check every step for NaN/inf, non-positive density and negative internal
         energy; on the first bad step raise :class:`SimulationUnstable` with the
@@ -764,172 +1027,19 @@ def run(scene, check=True, progress=None, checkpoints=None, resume=None):
         (bit for bit: the derivatives, the neighbour-list state, the history and
         the step counter all come from the file). Timings and effect reports
         cover only the resumed part.
+
+    Returns
+    -------
+    RunResult
+        The final state, the history of the conserved totals, timings and diagnostics.
     """
     plan = scene.plan()
-    n, d = scene.particles.n, scene.particles.dim
     saved = load_checkpoint(resume, scene) if resume is not None else None
-    state = {}
-    for f in plan.fields:
-        if saved is not None:
-            state[f] = saved["state"][f]
-        elif f in scene.particles.fields:
-            state[f] = scene.particles.fields[f].copy()
-        else:
-            state[f] = np.zeros((n, d)) if FIELDS[f][0] == "vector" else np.zeros(n)
-    for f in plan.derivative_fields:
-        state[f] = saved["state"][f] if saved is not None else (
-            np.zeros((n, d)) if FIELDS[f][0] == "vector" else np.zeros(n))
-    ctx = Context(kernel=scene.kernel, dim=d)
-    step_fn = get_integrator(scene.integrator)
-    timings = {e.name: 0.0 for e in scene.effects}
-    if plan.uses_neighbours:
-        timings["neighbour_search"] = 0.0
-    timings["integrator"] = 0.0
-    spent = [0.0]     # time spent inside evaluate(), to separate the integrator's own share
-    skin = scene.neighbour_skin
-    lists = {"nbrs": None, "x": None, "h": None, "builds": 0, "uses": 0}
-
-    def neighbours():
-        """Current neighbour lists: rebuilt unless the skin still covers every needed pair."""
-        lists["uses"] += 1
-        if lists["nbrs"] is not None and skin > 0:
-            moved = float(np.max(np.abs(state["x"] - lists["x"]).sum(axis=1)))   # >= |dx|
-            if (moved <= 0.25 * skin * plan.search_radius_factor * float(lists["h"].min())
-                    and np.all(state["h"] <= (1 + 0.5 * skin) * lists["h"])):
-                return lists["nbrs"]
-        lists["nbrs"] = neighbour_lists(state["x"], state["h"] * (1 + skin),
-                                        plan.search_radius_factor, scene.neighbours)
-        if skin > 0:
-            lists["x"] = state["x"].copy()
-            lists["h"] = state["h"].copy()
-        lists["builds"] += 1
-        return lists["nbrs"]
-
-    def evaluate():
-        t_eval = time.perf_counter()
-        for f in plan.derivative_fields:
-            state[f][...] = 0.0
-        nbrs = None
-        for k, eff in enumerate(scene.effects):
-            if k == plan.first_list_at or k in plan.rebuild_before:   # first user, or h changed
-                t0 = time.perf_counter()
-                nbrs = neighbours()
-                timings["neighbour_search"] += time.perf_counter() - t0
-            t0 = time.perf_counter()
-            eff.compute(state, nbrs, ctx)
-            timings[eff.name] += time.perf_counter() - t0
-        spent[0] += time.perf_counter() - t_eval
-
-    hist = {"t": [], "mass": [], "momentum": [], "angular_momentum": [], "E_kinetic": [],
-            "E_internal": [], "E_potential": [], "E_total": []}
-
-    def record(t):
-        mass, mom, ek, ei, ep, ang = _conserved(state, plan.evolve_e)
-        hist["t"].append(t)
-        hist["mass"].append(mass)
-        hist["momentum"].append(mom)
-        hist["angular_momentum"].append(ang)
-        hist["E_kinetic"].append(ek)
-        hist["E_internal"].append(ei)
-        hist["E_potential"].append(ep)
-        hist["E_total"].append(ek + ei + ep)
-
+    r = _allocate(scene, plan, saved)
     wall0 = time.perf_counter()
-    snaps = []
-    keep = scene.outputs
-
-    def snapshot(t):
-        snaps.append({"t": t, **{f: state[f].copy() for f in keep.fields}})
-
-    tc = scene.time
-    limiter = {"courant": 0, "acceleration": 0, "energy": 0, "dt_max": 0}
-    stopped_by = None
     if saved is None:
-        evaluate()
-        spent[0] = 0.0
-        if check:
-            _check_state(state, plan, 0, 0.0, {k: v.copy() for k, v in state.items()}, scene, 0.0)
-        t = 0.0
-        step = 0
-        record(t)
-        if keep is not None:
-            snapshot(t)
-        dts = []
+        _start(r, check)
     else:
-        step, t = saved["step"], saved["t"]
-        for k in hist:
-            hist[k] = list(saved["history"][k])
-        dts = list(saved["dts"])
-        limiter.update(saved["limiter"])
-        snaps.extend(saved["snapshots"])
-        if saved["lists"] is not None and plan.uses_neighbours:
-            # the lists the uninterrupted run holds now: built at the saved positions
-            lists["x"], lists["h"] = saved["lists"]
-            lists["nbrs"] = neighbour_lists(lists["x"], lists["h"] * (1 + skin),
-                                            plan.search_radius_factor, scene.neighbours)
-
-    def write_checkpoint():
-        save_checkpoint(checkpoints.path(step), scene, step=step, t=t, state=state, history=hist,
-                        dts=dts, limiter=limiter, snapshots=snaps,
-                        lists=(lists["x"], lists["h"]) if skin > 0 and lists["x"] is not None else None)
-    good = {}
-    while True:
-        if tc.n_steps is not None:
-            if step >= tc.n_steps:
-                break
-            dt = tc.dt
-        else:
-            remaining = tc.t_end - t
-            if remaining <= 1e-12 * tc.t_end:
-                break
-            if tc.adaptive:
-                limits = _dt_limits(state, scene, tc.cfl)
-                k = int(np.argmin(limits))
-                dt = limits[k]
-                limiter[("courant", "acceleration", "energy")[k]] += 1
-            else:
-                dt = tc.dt
-            if tc.dt_max is not None and dt > tc.dt_max:
-                dt = tc.dt_max
-                if tc.adaptive:
-                    limiter["dt_max"] += 1
-            if dt >= remaining * (1 - 1e-9):
-                dt = remaining
-            if not (dt > 0 and math.isfinite(dt)) or (tc.adaptive and dt < DT_COLLAPSE * tc.t_end):
-                raise _collapsed(state, scene, step + 1, t, dt)
-        if check:        # the state before the step, in buffers reused from step to step
-            for k, val in state.items():
-                if k not in good or good[k].shape != val.shape:
-                    good[k] = np.empty_like(val)
-                np.copyto(good[k], val)
-        last_good = good if check else None
-        t0 = time.perf_counter()
-        step_fn(state, dt, evaluate, plan.evolve_e)
-        timings["integrator"] += time.perf_counter() - t0
-        step += 1
-        t = step * tc.dt if tc.n_steps is not None else t + dt
-        if check:
-            _check_state(state, plan, step, t, last_good, scene, dt)
-        dts.append(dt)
-        record(t)
-        if keep is not None and step % keep.every == 0:
-            snapshot(t)
-        if checkpoints is not None and step % checkpoints.every == 0:
-            write_checkpoint()
-        if progress is not None:
-            progress(step, t)
-        if tc.stop_kinetic_fraction is not None and t >= tc.stop_after and \
-                hist["E_kinetic"][-1] < tc.stop_kinetic_fraction * abs(hist["E_potential"][-1]):
-            stopped_by = (f"E_kin / |E_pot| = {hist['E_kinetic'][-1] / abs(hist['E_potential'][-1]):.2e}"
-                          f" < {tc.stop_kinetic_fraction:g} at t = {t:.6g}")
-            break
-    if keep is not None and snaps[-1]["t"] != t:
-        snapshot(t)
-    wall = time.perf_counter() - wall0
-    # the integrator's time includes the evaluations it called; report its own share
-    timings["integrator"] = max(timings["integrator"] - spent[0], 0.0)
-    history = {k: np.array(v) for k, v in hist.items()}
-    return RunResult(scene=scene, state=state, t=t, steps=step, dts=np.array(dts), history=history,
-                     timings=timings, wall_time=wall, allocated=plan.fields + plan.derivative_fields,
-                     snapshots=snaps, dt_limited_by=limiter if tc.adaptive else {},
-                     neighbour_builds=(lists["builds"], lists["uses"]), stopped_by=stopped_by)
+        _restore(r, saved)
+    _step_loop(r, check, progress, checkpoints)
+    return _finish(r, wall0)

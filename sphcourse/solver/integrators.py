@@ -8,6 +8,8 @@ equal cost.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from sphcourse.solver._jit import PARALLEL_MIN_STREAM, pick, prange, serial_and_parallel
@@ -18,8 +20,10 @@ _BLOCK = 4096
 
 
 def _axpy(out, y, a, x):
-    """out = y + a * x for 1-D arrays (out may be y), in blocks, in parallel: the same
-    numbers as the numpy expression, without its temporaries."""
+    """Set out = y + a * x for 1-D arrays (out may be y), in blocks, in parallel.
+
+    The same numbers as the numpy expression, without its temporaries.
+    """
     for b in prange((y.size + _BLOCK - 1) // _BLOCK):
         for k in range(b * _BLOCK, min(y.size, (b + 1) * _BLOCK)):
             out[k] = y[k] + a * x[k]
@@ -87,10 +91,15 @@ INTEGRATORS = {
     "euler": euler,
 }
 
-ORDER = {"leapfrog": 2, "euler": 1}
 
+def get_integrator(name: str) -> Callable:
+    """The integrator registered under ``name`` in :data:`INTEGRATORS`.
 
-def get_integrator(name):
+    Raises
+    ------
+    ValueError
+        For an unknown name, listing the known ones.
+    """
     try:
         return INTEGRATORS[name]
     except (KeyError, TypeError):

@@ -2,11 +2,15 @@
 
 Effects are looked up by name; each module is imported only when a scene
 declares its effect, so a scene that does not ask for a piece of physics never
-even loads its code.
+even loads its code. :func:`providers` (which effects write each field, for the
+suggestions in error messages) is derived from the classes' own declarations,
+and imports them only when it is first asked.
 """
 from __future__ import annotations
 
 import importlib
+from functools import lru_cache
+from types import MappingProxyType
 
 from sphcourse.solver.effects.base import FIELDS, Context, Effect, Param
 
@@ -22,21 +26,20 @@ EFFECTS = {
     "damping": "sphcourse.solver.effects.damping:Damping",
 }
 
-#: which effects provide each field (for suggestions in error messages)
-PROVIDERS = {
-    "rho": ["density_summation", "density_h_solve"],
-    "p": ["ideal_gas"],
-    "c": ["ideal_gas"],
-    "dvdt": ["pressure_force", "monaghan_viscosity", "self_gravity", "damping"],
-    "phi": ["self_gravity"],
-    "dedt": ["pressure_force", "monaghan_viscosity"],
-    "mu_max": ["monaghan_viscosity"],
-    "h": ["adaptive_h", "density_h_solve"],
-}
 
+def effect_class(name: str) -> type[Effect]:
+    """The class registered under ``name`` (imports its module).
 
-def effect_class(name):
-    """The class registered under ``name`` (imports its module)."""
+    Parameters
+    ----------
+    name : str
+        A key of :data:`EFFECTS`.
+
+    Returns
+    -------
+    type
+        The :class:`Effect` subclass.
+    """
     try:
         target = EFFECTS[name]
     except (KeyError, TypeError):
@@ -45,9 +48,55 @@ def effect_class(name):
     return getattr(importlib.import_module(module), cls)
 
 
-def make_effect(name, **params):
-    """Instantiate the effect ``name`` with validated parameters."""
+def make_effect(name: str, **params) -> Effect:
+    """Instantiate the effect ``name`` with validated parameters.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`EFFECTS`.
+    **params
+        The effect's parameters (checked against its ``PARAMS``).
+
+    Returns
+    -------
+    Effect
+    """
     return effect_class(name)(**params)
 
 
-__all__ = ["EFFECTS", "PROVIDERS", "FIELDS", "Context", "Effect", "Param", "effect_class", "make_effect"]
+@lru_cache(maxsize=4)
+def _providers_of(registry):
+    table = {}
+    for name, _ in registry:
+        cls = effect_class(name)
+        for f in cls.provides + cls.accumulates:
+            if name not in table.setdefault(f, ()):
+                table[f] += (name,)
+    return MappingProxyType(table)
+
+
+def providers() -> MappingProxyType:
+    """Which registered effects write each field: provide it or add into it.
+
+    Derived from the ``provides`` and ``accumulates`` declarations of the classes in
+    :data:`EFFECTS` (in registry order), so it cannot disagree with them. The first
+    call imports every registered effect; the engine asks only when it explains a
+    refused scene, so a scene that runs still loads only the effects it declares.
+
+    Returns
+    -------
+    mapping of str to tuple of str
+        Field name -> names of the effects that write it (read-only).
+    """
+    return _providers_of(tuple(EFFECTS.items()))
+
+
+def __getattr__(name):
+    # ``PROVIDERS``, the hand-kept table this replaces, still works: derived on first use
+    if name == "PROVIDERS":
+        return providers()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+__all__ = ["EFFECTS", "FIELDS", "Context", "Effect", "Param", "effect_class", "make_effect", "providers"]

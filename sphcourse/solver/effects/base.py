@@ -6,11 +6,14 @@ validated parameters and a ``compute`` method that calls a compiled kernel on
 explicit arrays. The engine (:mod:`sphcourse.solver.engine`) reads the declarations
 to check a scene before the first step, to allocate only the fields that
 something asks for, and to build a neighbour list only if an effect needs one.
+The optional hooks (:meth:`Effect.signal_speed`, :meth:`Effect.report`) are
+declared here with their defaults; the engine calls them on every effect.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -33,9 +36,6 @@ FIELDS = {
     "phi": ("scalar", "gravitational potential (J/kg)"),
 }
 
-#: Fields that integrators evolve in time, with the derivative field that drives them.
-EVOLVED = {"x": "v", "v": "dvdt", "e": "dedt"}
-
 
 @dataclass(frozen=True)
 class Param:
@@ -47,7 +47,16 @@ class Param:
     requirement: str = ""
     help: str = ""
 
-    def coerce(self, owner, name, value):
+    def coerce(self, owner: str, name: str, value: Any) -> Any:
+        """The checked value of parameter ``name`` of ``owner`` (numbers converted to ``kind``).
+
+        Raises
+        ------
+        TypeError
+            If ``value`` is not of the declared kind.
+        ValueError
+            If it is not finite (floats) or fails the declared check.
+        """
         if self.kind is float and isinstance(value, (int, float, np.floating, np.integer)) \
                 and not isinstance(value, bool):
             value = float(value)
@@ -71,11 +80,18 @@ class Context:
     dim: int
 
     @property
-    def kid(self):
-        return self.kernel.kid
+    def kernel_id(self) -> int:
+        """The kernel's id, as the compiled kernels take it."""
+        return self.kernel.kernel_id
 
     @property
-    def sigma(self):
+    def kid(self) -> int:
+        """The old name of :attr:`kernel_id`."""
+        return self.kernel_id
+
+    @property
+    def sigma(self) -> float:
+        """The kernel's normalisation in this dimension."""
         return self.kernel.norm(self.dim)
 
 
@@ -85,6 +101,13 @@ class Effect:
     Subclasses set the class attributes below and implement :meth:`compute`.
     Parameters are given as keyword arguments and checked against ``PARAMS``:
     an unknown name (a misspelt ``alpah=``) is an error, not silently ignored.
+
+    ``compute`` may read only the fields in ``needs`` (and the output arrays of
+    ``provides`` and ``accumulates``, which the engine allocates);
+    ``tests/test_effect_contract.py`` runs every registered effect on a state that
+    holds nothing else. Two optional hooks have defaults that do nothing:
+    :meth:`signal_speed` (an extra limit on the adaptive time step) and
+    :meth:`report` (statistics for the run summary).
     """
 
     #: registry name, e.g. "monaghan_viscosity"
@@ -117,11 +140,52 @@ class Effect:
         for key, value in self.params.items():
             setattr(self, key, value)
 
-    def compute(self, state, nbrs, ctx):  # pragma: no cover - abstract
-        """Read ``needs`` from ``state``, write ``provides``, add into ``accumulates``."""
+    def compute(self, state: dict, nbrs: Any, ctx: Context) -> None:  # pragma: no cover - abstract
+        """Read ``needs`` from ``state``, write ``provides``, add into ``accumulates``.
+
+        Parameters
+        ----------
+        state : dict of ndarray
+            The run's fields; the engine zeroes the ``accumulates`` fields before each
+            evaluation.
+        nbrs : sphcourse.solver.neighbours.Neighbours or None
+            The neighbour lists if ``uses_neighbours``, else None.
+        ctx : Context
+            The scene's kernel and dimension.
+        """
         raise NotImplementedError
 
-    def describe(self):
+    def signal_speed(self, state: dict) -> np.ndarray | None:
+        """Extra signal speed for the Courant limit of the adaptive time step.
+
+        The step is ``cfl * min_i h_i / v_sig,i`` with ``v_sig`` the sound speed ``c``
+        plus the sum of every effect's signal speed (only in scenes with a sound speed).
+
+        Parameters
+        ----------
+        state : dict of ndarray
+            The run's fields after an evaluation.
+
+        Returns
+        -------
+        ndarray (N,) or None
+            Per particle, the speed (m/s) added to ``c``; None, the default: this effect
+            adds nothing.
+        """
+        return None
+
+    def report(self) -> dict:
+        """What this effect counted during the run, for the run summary.
+
+        Returns
+        -------
+        dict
+            Plain values, shown under ``effect_reports`` in ``RunResult.summary()``;
+            empty, the default: nothing to report (the effect is left out there).
+        """
+        return {}
+
+    def describe(self) -> dict:
         """A plain dict for run summaries."""
         return {"name": self.name, "params": dict(self.params)}
 

@@ -1,7 +1,10 @@
-r"""Velocity damping, for relaxing a body into equilibrium: :math:`\dot{\mathbf v}_i \mathrel{-}= \mathbf v_i/\tau`."""
+r"""Velocity damping for relaxing a body into equilibrium.
+
+The drag is :math:`\dot{\mathbf v}_i \mathrel{-}= \mathbf v_i/\tau`.
+"""
 from __future__ import annotations
 
-from sphcourse.solver.effects.base import Effect, Param
+from sphcourse.solver.effects.base import Context, Effect, Param
 
 
 class Damping(Effect):
@@ -24,5 +27,6 @@ class Damping(Effect):
         "tau": Param(float, 1.0, lambda t: t > 0, "must be > 0", "damping time (s)"),
     }
 
-    def compute(self, state, nbrs, ctx):
+    def compute(self, state: dict, nbrs: object, ctx: Context) -> None:
+        """Add the drag ``-v / tau`` into ``dvdt``."""
         state["dvdt"] -= state["v"] / self.tau

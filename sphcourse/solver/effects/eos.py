@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from sphcourse.solver._jit import jit
-from sphcourse.solver.effects.base import Effect, Param
+from sphcourse.solver.effects.base import Context, Effect, Param
 
 
 @jit
@@ -52,6 +52,7 @@ class IdealGas(Effect):
                              "(sqrt(gamma (gamma-1) e))", "which sound speed to use"),
     }
 
-    def compute(self, state, nbrs, ctx):
+    def compute(self, state: dict, nbrs: object, ctx: Context) -> None:
+        """Write ``p`` and ``c`` from ``rho`` and ``e``."""
         _ideal_gas(state["rho"], state["e"], self.gamma, self.sound_speed == "adiabatic",
                    state["p"], state["c"])

@@ -2,7 +2,7 @@ r"""Self-gravity as an effect: the manual's softened Eqns. (11)–(12), brute fo
 from __future__ import annotations
 
 from sphcourse.constants import G
-from sphcourse.solver.effects.base import Effect, Param
+from sphcourse.solver.effects.base import Context, Effect, Param
 
 
 class SelfGravity(Effect):
@@ -30,7 +30,8 @@ class SelfGravity(Effect):
         "theta": Param(float, 0.5, lambda t: t >= 0, "must be >= 0", "tree opening angle"),
     }
 
-    def compute(self, state, nbrs, ctx):
+    def compute(self, state: dict, nbrs: object, ctx: Context) -> None:
+        """Add the gravitational acceleration into ``dvdt`` and write the potential ``phi``."""
         from sphcourse.solver.gravity import gravity
 
         acc, phi = gravity(state["x"], state["m"], state["h"], G=self.G, method=self.method,

@@ -2,7 +2,7 @@ r"""Variable smoothing length from the density, :math:`h_i = \eta\,(m_i/\rho_i)^
 from __future__ import annotations
 
 from sphcourse.solver._jit import jit
-from sphcourse.solver.effects.base import Effect, Param
+from sphcourse.solver.effects.base import Context, Effect, Param
 
 
 @jit
@@ -33,5 +33,6 @@ class AdaptiveSmoothingLength(Effect):
         "h_max": Param(float, 0.0, lambda e: e >= 0, "must be >= 0", "upper limit of h (0: none)"),
     }
 
-    def compute(self, state, nbrs, ctx):
+    def compute(self, state: dict, nbrs: object, ctx: Context) -> None:
+        """Overwrite ``h`` from ``m`` and ``rho``."""
         _update_h(state["m"], state["rho"], self.eta, float(ctx.dim), self.h_max, state["h"])
