@@ -27,4 +27,5 @@ parts:
       - file: notebooks/12_hard_cases
       - file: book/performance
       - file: book/beyond_laptop
+      - file: book/architecture
       - file: book/references
