@@ -26,8 +26,15 @@ from scipy.integrate import quad
 from scipy.spatial import cKDTree
 
 from sphcourse.solver import gravity as grav
-from sphcourse.solver.gravity import (GRAVITY_METHODS, gravity, gravity_numpy, potential_energy,
-                                      softened_dphidr, softened_phi, tree_gravity)
+from sphcourse.solver.gravity import (
+    GRAVITY_METHODS,
+    gravity,
+    gravity_numpy,
+    potential_energy,
+    softened_dphidr,
+    softened_phi,
+    tree_gravity,
+)
 
 
 # --- particle sets ---------------------------------------------------------------------
@@ -232,7 +239,9 @@ def test_uniform_sphere_potential_energy():
     e0 = -0.6 * G * mass**2 / radius
     assert abs(e / e0 - 1.0) < 0.01
     # the same against the expectation of the softened pair sum (pair-distance law of a ball)
-    p = lambda r: 3 * r**2 / radius**3 - 9 * r**3 / (4 * radius**4) + 3 * r**5 / (16 * radius**6)
+    def p(r):
+        return 3 * r**2 / radius**3 - 9 * r**3 / (4 * radius**4) + 3 * r**5 / (16 * radius**6)
+
     mean_phi, _ = quad(lambda r: float(softened_phi(r, h)) * p(r), 0, 2 * radius,
                        points=[h, 2 * h], limit=200)
     e_expected = 0.5 * G * m * m * n * (n - 1) * mean_phi

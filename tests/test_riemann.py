@@ -100,7 +100,7 @@ def test_toro_table_4_2_star_values(name):
     assert isinstance(s, StarState)
     assert not s.vacuum
     computed = (s.p_star, s.u_star, s.rho_star_left, s.rho_star_right)
-    for label, value, ref in zip(("p*", "u*", "rho*L", "rho*R"), computed, printed):
+    for label, value, ref in zip(("p*", "u*", "rho*L", "rho*R"), computed, printed, strict=True):
         assert value == pytest.approx(float(ref), abs=_tolerance(ref)), (name, label)
     assert (s.left_wave, s.right_wave) == waves
 
@@ -129,7 +129,7 @@ def test_random_states_match_bracketing_root_finder():
             if s.vacuum:
                 continue
 
-            def f(p):
+            def f(p, left=left, right=right, gamma=gamma):
                 return (_independent_pressure_function(p, left, gamma)
                         + _independent_pressure_function(p, right, gamma)
                         + right[1] - left[1])

@@ -1,22 +1,129 @@
 """Issue 7: hard cases stay numerically stable and agree with their exact solutions.
 
-Each case is run afresh (no cache) by :mod:`sphcourse.course.hard_cases`, which also holds the
-bounds — the book page "Hard cases" shows the same numbers. Besides the bounds, every
-case is checked here for finite fields, positive density and non-negative internal
-energy in its final state and its whole history.
+Each case is run afresh (no cache) by :mod:`sphcourse.course.hard_cases`, which only
+reports the numbers it measured; this module holds the bound each of them must stay
+within (:data:`BOUNDS`) and judges them. The book page "Hard cases" shows the same
+measured numbers. Besides the bounds, every case is checked here for finite fields,
+positive density and non-negative internal energy in its final state and its whole
+history.
+
+Regression data: the bounds were set about 1.5-2 times above the values measured when
+they were written, and the measured value is given next to each bound. Every run is
+deterministic, so a bound that is exceeded means the code changed, not the weather.
+``python tests/test_stress.py`` runs every case and prints its measured values next to
+their bounds, to check or regenerate the numbers in the comments.
 """
 import math
 
 import numpy as np
 import pytest
 
-from sphcourse.exact import sedov
 from sphcourse.course import hard_cases
+from sphcourse.exact import sedov
 from sphcourse.solver.engine import SimulationUnstable
+
+#: Every case's final state must have none of these (the library counts them).
+PHYSICAL_BOUNDS = {"nonfinite_values": 0.0, "nonpositive_density": 0.0, "negative_energy": 0.0}
+
+#: Upper bound of each measured quantity, per case, for the default parameters of the
+#: case's function (the value measured when the bound was set is given in the comment).
+BOUNDS = {
+    "strong-shock": {
+        "L1_rho": 0.05,                     # measured 0.0291
+        "L1_v": 0.06,                       # measured 0.0382
+        "L1_p": 0.03,                       # measured 0.0183
+        "L1_e": 0.01,                       # measured 0.0050
+        "energy_drift": 2e-6,               # measured 8.4e-7
+        "momentum_change": 1e-13,           # measured 2.6e-16
+    },
+    "double-rarefaction": {
+        "L1_rho": 0.07,                     # measured 0.0426
+        "L1_v": 0.06,                       # measured 0.0370
+        "L1_p": 0.06,                       # measured 0.0381
+        "L1_e": 0.07,                       # measured 0.0446
+        "mass_in_window_error": 0.02,       # measured 0.0116
+        "energy_drift": 2e-6,               # measured 8.2e-7
+        "momentum_change": 1e-13,           # measured 1.9e-16
+    },
+    "colliding-shocks": {
+        "L1_rho": 0.012,                    # measured 0.0073
+        "L1_v": 0.01,                       # measured 0.0058
+        "L1_p": 0.015,                      # measured 0.0098
+        "L1_e": 0.01,                       # measured 0.0056
+        "energy_drift": 1.2e-4,             # measured 6.5e-5
+        "momentum_change": 1e-13,           # measured 3.0e-16
+    },
+    "density-contrast": {
+        "L1_rho": 0.008,                    # measured 0.0048
+        "L1_v": 0.006,                      # measured 0.0033
+        "L1_p": 0.01,                       # measured 0.0063
+        "L1_e": 0.003,                      # measured 0.0015
+        "front_position_error": 0.06,       # measured 0.033
+        "energy_drift": 7e-6,               # measured 3.6e-6
+        "momentum_change": 1e-13,           # measured 2.9e-17
+    },
+    "sedov-blast": {
+        "radius_error": 0.12,               # measured 0.071 (0.072 with 20^3 particles)
+        "radius_exponent_error": 0.15,      # measured 0.080 (0.019 with 20^3 particles)
+        "energy_drift": 1e-3,               # measured 4.5e-4
+        "momentum_change": 1e-13,           # measured 1.1e-16 (the set-up is symmetric)
+        "density_L1": 0.85,                 # measured 0.56 (0.45 with 20^3)
+    },
+    "close-encounter": {
+        "min_separation": 0.01,             # measured 0.0036 (the point of the case)
+        "pericentre_error": 5e-5,           # measured 2.5e-5
+        "force_ratio": 1.0 + 1e-12,         # measured 0.99988: the softened peak, never above
+        "energy_error": 3.5e-3,             # measured 1.85e-3 (during the passage)
+        "energy_drift": 1e-7,               # measured 4.0e-8 (after it)
+        "momentum_change": 1e-12,           # measured 0 (two equal and opposite kicks)
+        "angular_momentum_change": 1e-12,   # measured 3.4e-14
+    },
+    "planet-collision": {
+        "momentum_change": 1e-12,           # measured 8.3e-16: pair forces cancel to round-off
+        "energy_drift": 1.5e-3,             # measured 8.7e-4
+        "energy_error": 1.5e-3,             # measured 8.7e-4
+        "E_int_initial_over_peak": 0.12,    # measured 0.060 (grew 16.7x)
+    },
+    "isolated-planet": {
+        "radius_drift": 0.05,               # measured 0.027
+        "core_density_drift": 0.03,         # measured 0.016
+        "energy_drift": 3e-5,               # measured 1.6e-5 (at the end)
+        "energy_error": 3e-4,               # measured 1.5e-4 (largest, at 4 t_dyn)
+        "momentum_change": 1e-12,           # measured 2.9e-17
+        "virial_error": 0.006,              # measured 0.0030
+    },
+}
+
+
+def bounds_of(case):
+    """The bounds of ``case``: its own and the physical ones."""
+    return {**BOUNDS[case], **PHYSICAL_BOUNDS}
+
+
+def violations(case, measured, bounds):
+    """Each quantity of ``bounds`` that is missing from ``measured``, not finite or above its bound."""
+    out = []
+    for key, bound in bounds.items():
+        if key not in measured:
+            out.append(f"{case}: {key} was not measured")
+            continue
+        val = measured[key]
+        if not (math.isfinite(val) and val <= bound):
+            out.append(f"{case}: {key} = {val:.4g} exceeds the bound {bound:.4g}")
+    return out
+
+
+def assert_within_bounds(res):
+    """Every quantity ``res`` measured has a bound in :data:`BOUNDS`, and stays within it."""
+    bounds = bounds_of(res.case)
+    unbounded = sorted(set(res.measured) - set(bounds))
+    assert not unbounded, f"{res.case}: measured without a bound in tests/test_stress.py: {unbounded}"
+    bad = violations(res.case, res.measured, bounds)
+    assert not bad, "; ".join(bad)
 
 
 def assert_sane(res):
-    """No NaN/inf anywhere, rho > 0, e >= 0, and the case's own bounds hold."""
+    """No NaN/inf anywhere, rho > 0, e >= 0, and the case's bounds hold."""
     for key, arr in res.state.items():
         assert np.all(np.isfinite(arr)), f"{res.case}: final {key} not finite"
     for key, arr in res.history.items():
@@ -25,8 +132,45 @@ def assert_sane(res):
         assert res.state["rho"].min() > 0
     if "e" in res.state:
         assert res.state["e"].min() >= 0
-    assert res.bounds, f"{res.case}: no bounds stated"
-    res.check()
+    assert_within_bounds(res)
+
+
+def test_every_case_has_bounds():
+    assert set(BOUNDS) == set(hard_cases.CASES)
+
+
+def test_a_bound_exceeded_fails():
+    """The judge itself: a value over its bound, a NaN, a missing or an unbounded quantity fail."""
+    bounds = {"energy_drift": 1e-3, "L1_rho": 0.05, "radius_error": 0.1}
+    measured = {"energy_drift": 2e-3, "L1_rho": float("nan")}
+    bad = violations("fake", measured, bounds)
+    assert bad == ["fake: energy_drift = 0.002 exceeds the bound 0.001",
+                   "fake: L1_rho = nan exceeds the bound 0.05",
+                   "fake: radius_error was not measured"]
+    assert violations("fake", {"energy_drift": 1e-3, "L1_rho": 0.0, "radius_error": 0.1}, bounds) == []
+    res = hard_cases.StressResult(case="sedov-blast", description="", t=0.0, steps=0, wall_time=0.0,
+                                  state={}, history={}, measured={})
+    res.measured = {key: 0.0 for key in bounds_of("sedov-blast")}
+    assert_within_bounds(res)
+    res.measured["radius_error"] = 0.13
+    with pytest.raises(AssertionError, match="radius_error = 0.13 exceeds the bound 0.12"):
+        assert_within_bounds(res)
+    res.measured["radius_error"] = 0.0
+    res.measured["nonfinite_values"] = 1.0
+    with pytest.raises(AssertionError, match="nonfinite_values = 1 exceeds the bound 0"):
+        assert_within_bounds(res)
+    res.measured["nonfinite_values"] = 0.0
+    res.measured["new_quantity"] = 0.0
+    with pytest.raises(AssertionError, match="without a bound.*new_quantity"):
+        assert_within_bounds(res)
+
+
+def test_the_table_shows_the_measured_values():
+    res = hard_cases.StressResult(case="x", description="", t=0.0, steps=0, wall_time=0.0, state={},
+                                  history={}, measured={"L1_rho": 0.0291, "nonfinite_values": 0.0})
+    assert res.table().splitlines() == ["| quantity | measured |", "|---|---|", "| L1_rho | 0.0291 |",
+                                        "| nonfinite_values | 0 |"]
+    assert res.table(physical=False).splitlines()[2:] == ["| L1_rho | 0.0291 |"]
 
 
 # --- 1-D Riemann problems ---------------------------------------------------------------------
@@ -35,7 +179,6 @@ def test_riemann_case_matches_exact_solution(case):
     res = hard_cases.riemann_case(case)
     spec = hard_cases.RIEMANN_CASES[case]
     assert res.t == pytest.approx(spec.t_end, abs=1e-12)
-    assert {"L1_rho", "L1_v", "L1_p", "L1_e", "energy_drift", "momentum_change"} <= set(res.bounds)
     assert_sane(res)
     if case == "strong-shock":
         # Toro test 3: the shocked shell (exact rho = 5.999) lies between the contact
@@ -88,7 +231,6 @@ def test_sedov_blast_against_similarity_solution():
     res = hard_cases.sedov_blast()
     assert res.meta["n"] == 16**3
     assert res.extra["xi0"] == pytest.approx(sedov.sedov_xi0(5.0 / 3.0))
-    assert {"radius_error", "energy_drift", "momentum_change"} <= set(res.bounds)
     assert_sane(res)
 
 
@@ -180,3 +322,12 @@ def test_cache_returns_the_stored_result(tmp_path, monkeypatch):
     np.testing.assert_array_equal(again.state["x"], first.state["x"])
     with pytest.raises(ValueError, match="unknown hard case 'sedov'"):
         hard_cases.cached("sedov")
+
+
+if __name__ == "__main__":
+    # print every case's measured values next to their bounds (the numbers in the comments)
+    for name, run_case in hard_cases.CASES.items():
+        result = run_case()
+        print(f"## {name} ({result.wall_time:.1f} s)")
+        for key, bound in bounds_of(name).items():
+            print(f"{key:26s} measured {result.measured.get(key, float('nan')):<10.3g} bound {bound:.3g}")

@@ -50,7 +50,10 @@ def l1_errors(result, window=None, snapshot=None):
 def oscillation_measure(result, field="v", window=None, snapshot=None):
     r"""Excess total variation of a profile over the exact one, relative.
 
-    :math:`\mathrm{OM} = (\mathrm{TV}_\mathrm{SPH} - \mathrm{TV}_\mathrm{exact}) / \mathrm{TV}_\mathrm{exact}`,
+    .. math::
+
+        \mathrm{OM} = (\mathrm{TV}_\mathrm{SPH} - \mathrm{TV}_\mathrm{exact}) / \mathrm{TV}_\mathrm{exact},
+
     with :math:`\mathrm{TV} = \sum_i |q_{i+1} - q_i|` along the sorted particles in the
     window. A monotone profile with the right plateaus scores about 0; every spurious
     wiggle adds twice its amplitude.
@@ -80,12 +83,16 @@ def body_measures(state, m=None):
     core = order[: max(int(np.searchsorted(cum, 0.04)) + 1, 8)]
     return {"r50": float(r[order][np.searchsorted(cum, 0.5)]),
             "r90": float(r[order][np.searchsorted(cum, 0.9)]),
-            "rho_core": float(np.sum(m[core] * state["rho"][core]) / np.sum(m[core])) if "rho" in state else float("nan"),
+            "rho_core": (float(np.sum(m[core] * state["rho"][core]) / np.sum(m[core]))
+                         if "rho" in state else float("nan")),
             "com": com}
 
 
 def body_history(snapshots, m):
-    """:func:`body_measures` of every snapshot (masses ``m``): arrays ``t``, ``r50``, ``r90``, ``rho_core``."""
+    """:func:`body_measures` of every snapshot (masses ``m``).
+
+    Returns a dict of arrays ``t``, ``r50``, ``r90``, ``rho_core``.
+    """
     rows = [body_measures(s, m) for s in snapshots]
     out = {k: np.array([r[k] for r in rows]) for k in ("r50", "r90", "rho_core")}
     out["t"] = np.array([s["t"] for s in snapshots])

@@ -1,15 +1,13 @@
-r"""Hard cases (issue 7): runs that push the solver to its limits, each measured against its bound.
+r"""Hard cases (issue 7): runs that push the solver to its limits, and the numbers measured on them.
 
 Every function here runs one hard case and returns a :class:`StressResult`: the final
-state, the conservation history, case-specific series for plots, the quantities
-*measured* (errors against an exact or similarity solution, conservation errors) and
-the *bound* each of them must stay within. The test suite (``tests/test_stress.py``)
-asserts the bounds; the book page *Hard cases* (``notebooks/12_hard_cases.ipynb``)
-plots the same results, through the disk cache of :func:`cached`.
-
-The bounds were set about 1.5–2 times above the values measured when they were
-written (the measured value is given next to each bound); every run is
-deterministic, so a bound that is exceeded means the code changed, not the weather.
+state, the conservation history, case-specific series for plots and the quantities
+*measured* (errors against an exact or similarity solution, conservation errors, counts
+of non-finite values, non-positive densities and negative energies). The library only
+reports these numbers; the test suite (``tests/test_stress.py``) holds the bound each
+of them must stay within and judges them. The book page *Hard cases*
+(``notebooks/12_hard_cases.ipynb``) plots the same results, through the disk cache of
+:func:`cached`.
 
 Cases
 -----
@@ -59,10 +57,17 @@ import numpy as np
 
 from sphcourse.course.analysis import l1_errors
 from sphcourse.scenes.initial_conditions import cubic_lattice
-from sphcourse.solver.engine import (Particles, Scene, SceneError, SimulationUnstable, Snapshots,
-                                     TimeControl, run)
+from sphcourse.solver.engine import (
+    Particles,
+    Scene,
+    SceneError,
+    SimulationUnstable,
+    Snapshots,
+    TimeControl,
+    run,
+)
 
-__all__ = ["StressResult", "RIEMANN_CASES", "riemann_case", "riemann_exact", "sedov_blast",
+__all__ = ["StressResult", "PHYSICAL_CHECKS", "RIEMANN_CASES", "riemann_case", "riemann_exact", "sedov_blast",
            "close_encounter", "planet_collision", "isolated_planet", "clean_stop",
            "pressure_effects",
            "cached", "CASES", "plot_riemann", "plot_sedov", "plot_encounter", "plot_planets"]
@@ -90,8 +95,6 @@ class StressResult:
         The engine's conservation history (``t``, ``E_total``, ``momentum``, ...).
     measured : dict
         Name -> measured value (errors, drifts, ...), dimensionless unless stated.
-    bounds : dict
-        Name -> upper bound that ``measured[name]`` must not exceed.
     extra : dict
         Case-specific series for the plots (e.g. shock radius against time).
     meta : dict
@@ -106,30 +109,26 @@ class StressResult:
     state: dict
     history: dict
     measured: dict
-    bounds: dict
     extra: dict = field(default_factory=dict)
     meta: dict = field(default_factory=dict)
 
-    def violations(self):
-        """The measured quantities above their bound (or not finite), as readable strings."""
-        out = []
-        for key, bound in self.bounds.items():
-            val = self.measured[key]
-            if not (math.isfinite(val) and val <= bound):
-                out.append(f"{self.case}: {key} = {val:.4g} exceeds the bound {bound:.4g}")
-        return out
+    def table(self, physical: bool = True) -> str:
+        """A markdown table of the measured quantities.
 
-    def check(self):
-        """Raise AssertionError naming every quantity over its bound."""
-        bad = self.violations()
-        if bad:
-            raise AssertionError("; ".join(bad))
+        Parameters
+        ----------
+        physical : bool
+            Include the counts of :data:`PHYSICAL_CHECKS` (0 in a sane state).
 
-    def table(self):
-        """A markdown table: quantity, measured value, bound."""
-        rows = ["| quantity | measured | bound |", "|---|---|---|"]
-        for key, bound in self.bounds.items():
-            rows.append(f"| {key} | {self.measured[key]:.4g} | {bound:.4g} |")
+        Returns
+        -------
+        str
+            Rows ``| quantity | measured |`` in the order of :attr:`measured`.
+        """
+        rows = ["| quantity | measured |", "|---|---|"]
+        for key, val in self.measured.items():
+            if physical or key not in PHYSICAL_CHECKS:
+                rows.append(f"| {key} | {val:.4g} |")
         return "\n".join(rows)
 
 
@@ -138,15 +137,16 @@ def _final_state(state):
     return {k: np.array(state[k]) for k in keep if k in state}
 
 
+#: The counts that every case measures on its final state (all 0 when the state is sane).
+PHYSICAL_CHECKS = ("nonfinite_values", "nonpositive_density", "negative_energy")
+
+
 def _physical_checks(state):
     """Counts of non-finite values, non-positive densities and negative energies (all 0 when sane)."""
     bad = sum(int(np.count_nonzero(~np.isfinite(np.asarray(v)))) for v in state.values())
     return {"nonfinite_values": float(bad),
             "nonpositive_density": float(np.count_nonzero(state["rho"] <= 0)) if "rho" in state else 0.0,
             "negative_energy": float(np.count_nonzero(state["e"] < 0)) if "e" in state else 0.0}
-
-
-_PHYSICAL_BOUNDS = {"nonfinite_values": 0.0, "nonpositive_density": 0.0, "negative_energy": 0.0}
 
 
 def _momentum_change(history, scale):
@@ -174,7 +174,7 @@ def pressure_effects(energy_form="symmetric"):
 # --- 1-D Riemann problems -------------------------------------------------------------------
 @dataclass(frozen=True)
 class RiemannSpec:
-    """A shock tube beyond Sod: states, tube, resolution, comparison window and bounds."""
+    """A shock tube beyond Sod: states, tube, resolution and comparison window."""
 
     left: tuple
     right: tuple
@@ -185,7 +185,6 @@ class RiemannSpec:
     window: tuple
     variable_h: bool
     description: str
-    bounds: dict
 
 
 RIEMANN_CASES = {
@@ -194,41 +193,30 @@ RIEMANN_CASES = {
     "strong-shock": RiemannSpec(
         left=(1.0, 0.0, 1000.0), right=(1.0, 0.0, 0.01), t_end=0.012, x_min=-0.9, x_max=0.5,
         n_left=450, window=(-0.4, 0.4), variable_h=True,
-        description="Toro test 3: pressure ratio 1e5 (left 1000, right 0.01), t = 0.012",
-        # measured: L1 0.0291, 0.0382, 0.0183, 0.0050; energy 8.4e-7; momentum 2.6e-16
-        bounds={"L1_rho": 0.05, "L1_v": 0.06, "L1_p": 0.03, "L1_e": 0.01,
-                "energy_drift": 2e-6, "momentum_change": 1e-13}),
+        description="Toro test 3: pressure ratio 1e5 (left 1000, right 0.01), t = 0.012"),
     # Toro test 2 (the "123 problem"): two rarefactions leave p* = 0.0019, rho* = 0.022 in the
     # middle; SPH's density cannot fall below the self-contribution m W(0, h) ~ 0.26 there.
     "double-rarefaction": RiemannSpec(
         left=(1.0, -2.0, 0.4), right=(1.0, 2.0, 0.4), t_end=0.15, x_min=-0.6, x_max=0.6,
         n_left=320, window=(-0.4, 0.4), variable_h=True,
-        description="Toro test 2: two rarefactions (u = -2 | +2), a near vacuum in the middle, t = 0.15",
-        # measured: L1 0.0426, 0.0370, 0.0381, 0.0446; mass 0.0116; energy 8.2e-7; momentum 1.9e-16
-        bounds={"L1_rho": 0.07, "L1_v": 0.06, "L1_p": 0.06, "L1_e": 0.07,
-                "mass_in_window_error": 0.02, "energy_drift": 2e-6, "momentum_change": 1e-13}),
+        description="Toro test 2: two rarefactions (u = -2 | +2), a near vacuum in the middle, t = 0.15"),
     # Toro test 5: the two strong shocks of tests 3 and 4 colliding; the whole gas moves right.
     "colliding-shocks": RiemannSpec(
         left=(5.99924, 19.5975, 460.894), right=(5.99242, -6.19633, 46.0950), t_end=0.035,
         x_min=-1.4, x_max=1.0, n_left=560, window=(-0.2, 0.6), variable_h=False,
-        description="Toro test 5: two strong shocks colliding (u = 19.6 | -6.2), t = 0.035",
-        # measured: L1 0.0073, 0.0058, 0.0098, 0.0056; energy 6.5e-5; momentum 3.0e-16
-        bounds={"L1_rho": 0.012, "L1_v": 0.01, "L1_p": 0.015, "L1_e": 0.01,
-                "energy_drift": 1.2e-4, "momentum_change": 1e-13}),
+        description="Toro test 5: two strong shocks colliding (u = 19.6 | -6.2), t = 0.035"),
     # A density jump of 1e4 at equal temperature: with equal-mass particles the light gas has
     # 1e4 times the spacing (10 particles in 200 m), so it is nearly a vacuum to the heavy gas,
     # whose rarefaction and front are compared with the exact solution.
     "density-contrast": RiemannSpec(
         left=(1.0, 0.0, 1.0), right=(1e-4, 0.0, 1e-4), t_end=0.2, x_min=-0.8, x_max=200.0,
         n_left=400, window=(-0.35, 0.75), variable_h=True,
-        description="density ratio 1e4 (and pressure ratio 1e4), equal-mass particles, t = 0.2",
-        # measured: L1 0.0048, 0.0033, 0.0063, 0.0015; front 0.033; energy 3.6e-6; momentum 2.9e-17
-        bounds={"L1_rho": 0.008, "L1_v": 0.006, "L1_p": 0.01, "L1_e": 0.003,
-                "front_position_error": 0.06, "energy_drift": 7e-6, "momentum_change": 1e-13}),
+        description="density ratio 1e4 (and pressure ratio 1e4), equal-mass particles, t = 0.2"),
 }
 
 
-def riemann_case(name, n_left=None, cfl=0.3, gamma=1.4, alpha=1.0, beta=1.0):
+def riemann_case(name: str, n_left: int | None = None, cfl: float = 0.3, gamma: float = 1.4,
+                 alpha: float = 1.0, beta: float = 1.0) -> StressResult:
     r"""Run one of :data:`RIEMANN_CASES` with SPH and compare it with the exact solution.
 
     Equal-mass particles (:func:`sphcourse.scenes.shock_tube`), Monaghan viscosity
@@ -243,7 +231,7 @@ def riemann_case(name, n_left=None, cfl=0.3, gamma=1.4, alpha=1.0, beta=1.0):
     name : str
         Key of :data:`RIEMANN_CASES`.
     n_left : int, optional
-        Particles on the left (default: the spec's; the bounds hold for the default).
+        Particles on the left (default: the spec's).
     cfl : float
         Courant number of the adaptive step.
     gamma, alpha, beta : float
@@ -294,12 +282,9 @@ def riemann_case(name, n_left=None, cfl=0.3, gamma=1.4, alpha=1.0, beta=1.0):
         measured["front_position_error"] = abs(heavy_front - u_star * res.t) / (u_star * res.t)
     state = _final_state(res.state)
     measured.update(_physical_checks(state))
-    bounds = dict(spec.bounds) if (n == spec.n_left and cfl == 0.3 and gamma == 1.4
-                                   and alpha == 1.0 and beta == 1.0) else {}
-    bounds.update(_PHYSICAL_BOUNDS)
     return StressResult(
         case=name, description=spec.description, t=res.t, steps=res.steps, wall_time=res.wall_time,
-        state=state, history=res.history, measured=measured, bounds=bounds,
+        state=state, history=res.history, measured=measured,
         extra={"window": spec.window, "scale": {k: float(v) for k, v in scale.items()},
                "l1_absolute": err},
         meta={"left": spec.left, "right": spec.right, "gamma": gamma, "n_left": n,
@@ -318,8 +303,9 @@ def riemann_exact(result, x):
 # --- Sedov-Taylor blast -----------------------------------------------------------------------
 
 
-def sedov_blast(n_side=16, gamma=5.0 / 3.0, E=1.0, rho0=1.0, t_end=0.05, eta=1.2, cfl=0.3,
-                e_background=1e-5, energy_form="asymmetric", snapshot_every=3):
+def sedov_blast(n_side: int = 16, gamma: float = 5.0 / 3.0, E: float = 1.0, rho0: float = 1.0,
+                t_end: float = 0.05, eta: float = 1.2, cfl: float = 0.3, e_background: float = 1e-5,
+                energy_form: str = "asymmetric", snapshot_every: int = 3) -> StressResult:
     r"""A 3-D point explosion on a lattice cube, against the Sedov–Taylor solution.
 
     ``n_side**3`` equal-mass particles fill the unit cube at density ``rho0`` (cold,
@@ -342,6 +328,9 @@ def sedov_blast(n_side=16, gamma=5.0 / 3.0, E=1.0, rho0=1.0, t_end=0.05, eta=1.2
         Particles per side of the cube.
     energy_form : {"asymmetric", "symmetric"}
         See the module notes: the manual's symmetric form stops (collapsed time step).
+    gamma, E, rho0, t_end, eta, cfl, e_background, snapshot_every
+        Adiabatic index, blast energy (J), ambient density, end time, h / dx, Courant
+        number, background specific internal energy and the snapshot interval (steps).
 
     Returns
     -------
@@ -354,8 +343,41 @@ def sedov_blast(n_side=16, gamma=5.0 / 3.0, E=1.0, rho0=1.0, t_end=0.05, eta=1.2
         ``alpha_fit``, ``peak_density_ratio`` (highest shell-averaged density over the exact
         post-shock density :math:`(\gamma+1)/(\gamma-1)\,\rho_0`).
     """
+    from sphcourse.exact.sedov import sedov_xi0, shock_radius
+
+    scene = _sedov_scene(n_side, gamma, E, rho0, t_end, eta, cfl, e_background, energy_form,
+                         snapshot_every)
+    n = scene.particles.n
+    dx = 1.0 / n_side
+    res = run(scene)
+    ts, radii = _shock_radii(res.snapshots[1:], max(int(0.02 * n), 1))
+    exact = shock_radius(ts, E, rho0, gamma)
+    late = ts >= 0.5 * t_end
+    alpha_fit = float(np.polyfit(np.log(ts[late]), np.log(radii[late]), 1)[0])
+    density_L1, peak = _sedov_density(res.state, res.t, E, rho0, gamma, dx)
+    speed_sum = float(np.sum(rho0 / n * np.linalg.norm(res.state["v"], axis=1)))
+    state = _final_state(res.state)
+    measured = {
+        "radius_error": float(np.max(np.abs(radii[late] / exact[late] - 1))),
+        "radius_exponent_error": abs(alpha_fit - 0.4),
+        "energy_drift": abs(res.energy_drift()),
+        "momentum_change": _momentum_change(res.history, speed_sum),
+        "density_L1": density_L1,
+        **_physical_checks(state),
+    }
+    return StressResult(
+        case="sedov-blast", description=scene.description, t=res.t, steps=res.steps,
+        wall_time=res.wall_time, state=state, history=res.history, measured=measured,
+        extra={"t": ts, "R_sph": radii, "R_exact": exact, "xi0": sedov_xi0(gamma),
+               "alpha_fit": alpha_fit,
+               "peak_density_ratio": peak / ((gamma + 1) / (gamma - 1) * rho0)},
+        meta={"n": n, "n_side": n_side, "gamma": gamma, "E": E, "rho0": rho0, "eta": eta,
+              "energy_form": energy_form, "dx": dx})
+
+
+def _sedov_scene(n_side, gamma, E, rho0, t_end, eta, cfl, e_background, energy_form, snapshot_every):
+    """The blast's scene: the lattice, the energy deposited with kernel weights, the effects."""
     from sphcourse.solver.kernels import get_kernel
-    from sphcourse.exact.sedov import sedov_solution, sedov_xi0, shock_radius
 
     if isinstance(n_side, bool) or not isinstance(n_side, (int, np.integer)) or n_side < 6:
         raise SceneError(f"n_side must be an integer >= 6, got {n_side!r}")
@@ -370,60 +392,44 @@ def sedov_blast(n_side=16, gamma=5.0 / 3.0, E=1.0, rho0=1.0, t_end=0.05, eta=1.2
                ("ideal_gas", {"gamma": gamma, "sound_speed": "adiabatic"}),
                *pressure_effects(energy_form),
                ("monaghan_viscosity", {"alpha": 1.0, "beta": 2.0})]
-    scene = Scene("sedov-blast", Particles(x=x, m=m, h=eta * dx, e=e), effects,
-                  TimeControl(cfl=cfl, t_end=t_end),
-                  outputs=Snapshots(every=snapshot_every, fields=("x", "v", "rho")),
-                  description=f"Sedov-Taylor blast, {n} particles on a lattice, E = {E}")
-    res = run(scene)
-    k = max(int(0.02 * n), 1)
+    return Scene("sedov-blast", Particles(x=x, m=m, h=eta * dx, e=e), effects,
+                 TimeControl(cfl=cfl, t_end=t_end),
+                 outputs=Snapshots(every=snapshot_every, fields=("x", "v", "rho")),
+                 description=f"Sedov-Taylor blast, {n} particles on a lattice, E = {E}")
+
+
+def _shock_radii(snapshots, k):
+    """Times and SPH shock radii: the mean radius of the ``k`` densest particles of each snapshot."""
     ts, radii = [], []
-    for s in res.snapshots[1:]:
+    for s in snapshots:
         top = np.argsort(s["rho"], kind="stable")[-k:]
         ts.append(s["t"])
         radii.append(float(np.mean(np.linalg.norm(s["x"][top], axis=1))))
-    ts, radii = np.array(ts), np.array(radii)
-    exact = shock_radius(ts, E, rho0, gamma)
-    late = ts >= 0.5 * t_end
-    alpha_fit = float(np.polyfit(np.log(ts[late]), np.log(radii[late]), 1)[0])
-    rf = np.linalg.norm(res.state["x"], axis=1)
-    R_end = float(shock_radius(res.t, E, rho0, gamma))
+    return np.array(ts), np.array(radii)
+
+
+def _sedov_density(state, t, E, rho0, gamma, dx):
+    """Mean density error inside 1.2 R (relative to rho0) and the highest shell-averaged density.
+
+    The shells are ``dx/2`` thick; the peak is compared with the exact post-shock value by
+    the caller.
+    """
+    from sphcourse.exact.sedov import sedov_solution, shock_radius
+
+    rf = np.linalg.norm(state["x"], axis=1)
+    R_end = float(shock_radius(t, E, rho0, gamma))
     inner = rf < 1.2 * R_end
-    rho_ex = sedov_solution(rf[inner], res.t, E, rho0, gamma)[0]
-    speed_sum = float(np.sum(m * np.linalg.norm(res.state["v"], axis=1)))
-    # the highest mean density of radial shells dx/2 thick, against the exact post-shock value
+    rho_ex = sedov_solution(rf[inner], t, E, rho0, gamma)[0]
     shell = np.floor(rf / (0.5 * dx)).astype(np.int64)
     counts = np.bincount(shell)
-    peak = float(np.max(np.bincount(shell, weights=res.state["rho"])[counts > 0] / counts[counts > 0]))
-    state = _final_state(res.state)
-    measured = {
-        "radius_error": float(np.max(np.abs(radii[late] / exact[late] - 1))),
-        "radius_exponent_error": abs(alpha_fit - 0.4),
-        "energy_drift": abs(res.energy_drift()),
-        "momentum_change": _momentum_change(res.history, speed_sum),
-        "density_L1": float(np.mean(np.abs(res.state["rho"][inner] - rho_ex)) / rho0),
-        **_physical_checks(state),
-    }
-    default = (n_side == 16 and gamma == 5.0 / 3.0 and t_end == 0.05 and eta == 1.2 and cfl == 0.3
-               and energy_form == "asymmetric" and e_background == 1e-5)
-    bounds = {"radius_error": 0.12,           # measured 0.071 (0.072 with 20^3 particles)
-              "radius_exponent_error": 0.15,  # measured 0.080 (0.019 with 20^3 particles)
-              "energy_drift": 1e-3,           # measured 4.5e-4
-              "momentum_change": 1e-13,       # measured 1.1e-16 (the set-up is symmetric)
-              "density_L1": 0.85} if default else {}   # measured 0.56 (0.45 with 20^3)
-    bounds.update(_PHYSICAL_BOUNDS)
-    return StressResult(
-        case="sedov-blast", description=scene.description, t=res.t, steps=res.steps,
-        wall_time=res.wall_time, state=state, history=res.history, measured=measured, bounds=bounds,
-        extra={"t": ts, "R_sph": radii, "R_exact": exact, "xi0": sedov_xi0(gamma),
-               "alpha_fit": alpha_fit,
-               "peak_density_ratio": peak / ((gamma + 1) / (gamma - 1) * rho0)},
-        meta={"n": n, "n_side": n_side, "gamma": gamma, "E": E, "rho0": rho0, "eta": eta,
-              "energy_form": energy_form, "dx": dx})
+    peak = float(np.max(np.bincount(shell, weights=state["rho"])[counts > 0] / counts[counts > 0]))
+    return float(np.mean(np.abs(state["rho"][inner] - rho_ex)) / rho0), peak
 
 
 # --- close gravitational encounter -------------------------------------------------------------
-def close_encounter(impact_parameter=0.01, speed=2.0, cfl=0.3, dt_cap=0.05, m=1e24, h=1e6,
-                    start=20.0):
+def close_encounter(impact_parameter: float = 0.01, speed: float = 2.0, cfl: float = 0.3,
+                    dt_cap: float | None = 0.05, m: float = 1e24, h: float = 1e6,
+                    start: float = 20.0) -> StressResult:
     r"""Two softened point masses flying past each other through their softening cores.
 
     Two particles of mass ``m`` and smoothing length ``h`` (the softening length of
@@ -439,6 +445,18 @@ def close_encounter(impact_parameter=0.01, speed=2.0, cfl=0.3, dt_cap=0.05, m=1e
     with ``dt_cap=None``). ``dt_cap`` (in units of h / v_p, with v_p the pericentre speed
     from energy conservation) caps the step through ``TimeControl(dt_max=...)``.
 
+    Parameters
+    ----------
+    impact_parameter, start : float
+        Offset along y and initial separation along x, in units of h.
+    speed : float
+        Initial relative speed in units of the mutual escape speed at ``start`` h.
+    cfl, dt_cap : float
+        Courant number of the acceleration limit; largest step in units of h / v_p (None:
+        the acceleration limit only).
+    m, h : float
+        Mass (kg) and smoothing length (m) of each particle.
+
     Returns
     -------
     StressResult
@@ -451,41 +469,22 @@ def close_encounter(impact_parameter=0.01, speed=2.0, cfl=0.3, dt_cap=0.05, m=1e
         ``angular_momentum_change`` (relative). ``extra``: ``t``, ``separation``,
         ``acceleration``, ``energy_error``, ``a_soft``, ``point_mass_acceleration``.
     """
-    from scipy.optimize import brentq
-
     from sphcourse.constants import G
-    from sphcourse.solver.gravity import softened_dphidr, softened_phi
 
-    d0 = start * h
-    b = impact_parameter * h
-    v0 = speed * math.sqrt(2.0 * G * 2.0 * m / d0)
-    mu = 0.5 * m
-    x = np.array([[-0.5 * d0, -0.5 * b, 0.0], [0.5 * d0, 0.5 * b, 0.0]])
-    v = np.array([[0.5 * v0, 0.0, 0.0], [-0.5 * v0, 0.0, 0.0]])
-    r_start = math.hypot(d0, b)
-    E_rel = 0.5 * mu * v0**2 + G * m * m * float(softened_phi(r_start, h))
-    L = mu * v0 * b
-    v_peri = math.sqrt(max(2.0 * (E_rel - G * m * m * float(softened_phi(0.0, h))) / mu, 0.0))
+    orbit = _encounter_orbit(impact_parameter, speed, m, h, start)
+    v0, v_peri = orbit["v0"], orbit["v_peri"]
     dt_max = dt_cap * h / v_peri if dt_cap is not None else None
-    t_end = 2.0 * d0 / v0
-    scene = Scene("close-encounter", Particles(x=x, v=v, m=m, h=h), [("self_gravity", {})],
-                  TimeControl(cfl=cfl, t_end=t_end, dt_max=dt_max),
+    scene = Scene("close-encounter", Particles(x=orbit["x"], v=orbit["v"], m=m, h=h),
+                  [("self_gravity", {})],
+                  TimeControl(cfl=cfl, t_end=2.0 * (start * h) / v0, dt_max=dt_max),
                   outputs=Snapshots(every=1, fields=("x", "v", "dvdt")),
                   description=f"two masses, impact parameter {impact_parameter} h, "
                               f"{speed} x escape speed")
     res = run(scene)
-    ts = np.array([s["t"] for s in res.snapshots])
-    rel = np.array([s["x"][1] - s["x"][0] for s in res.snapshots])
-    # the leapfrog drift is a straight line: closest approach of each segment
-    p0, seg = rel[:-1], rel[1:] - rel[:-1]
-    s_min = np.clip(-np.sum(p0 * seg, axis=1) / np.maximum(np.sum(seg * seg, axis=1), 1e-300), 0, 1)
-    r_min = float(np.min(np.linalg.norm(p0 + s_min[:, None] * seg, axis=1)))
-    # pericentre of the exact orbit: E = L^2 / (2 mu r^2) + G m^2 phi(r, h)
-    f = lambda r: L**2 / (2 * mu * r * r) + G * m * m * float(softened_phi(r, h)) - E_rel  # noqa: E731
-    r_peri = brentq(f, 1e-9 * h, r_start, xtol=1e-16 * h, rtol=1e-14)
-    acc = np.array([float(np.max(np.linalg.norm(s["dvdt"], axis=1))) for s in res.snapshots])
-    rr = np.linspace(1e-6, 2.0, 200001) * h
-    a_soft = G * m * float(np.max(softened_dphidr(rr, h)))
+    ts, rel, acc = _encounter_series(res.snapshots)
+    r_min = _closest_approach(rel)
+    r_peri = _pericentre(orbit, m, h)
+    a_soft = _softened_peak_acceleration(m, h)
     E = res.history["E_total"]
     state = _final_state(res.state)
     Lh = res.history["angular_momentum"]
@@ -499,24 +498,79 @@ def close_encounter(impact_parameter=0.01, speed=2.0, cfl=0.3, dt_cap=0.05, m=1e
         "angular_momentum_change": float(np.max(np.abs(Lh - Lh[0])) / np.max(np.abs(Lh[0]))),
         **_physical_checks(state),
     }
-    default = (impact_parameter == 0.01 and speed == 2.0 and cfl == 0.3 and dt_cap == 0.05
-               and start == 20.0)
-    bounds = {"min_separation": 0.01,          # measured 0.0036 (the point of the case)
-              "pericentre_error": 5e-5,        # measured 2.5e-5
-              "force_ratio": 1.0 + 1e-12,      # measured 0.99988: the softened peak, never above
-              "energy_error": 3.5e-3,          # measured 1.85e-3 (during the passage)
-              "energy_drift": 1e-7,            # measured 4.0e-8 (after it)
-              "momentum_change": 1e-12,        # measured 0 (two equal and opposite kicks)
-              "angular_momentum_change": 1e-12} if default else {}   # measured 3.4e-14
-    bounds.update({"force_ratio": 1.0 + 1e-12, **_PHYSICAL_BOUNDS})
     return StressResult(
         case="close-encounter", description=scene.description, t=res.t, steps=res.steps,
-        wall_time=res.wall_time, state=state, history=res.history, measured=measured, bounds=bounds,
+        wall_time=res.wall_time, state=state, history=res.history, measured=measured,
         extra={"t": ts, "separation": np.linalg.norm(rel, axis=1) / h, "acceleration": acc,
                "energy_error": (E - E[0]) / abs(E[0]), "a_soft": a_soft, "r_peri": r_peri / h,
                "point_mass_acceleration": G * m / (r_min**2), "dt_limited_by": res.dt_limited_by},
         meta={"m": m, "h": h, "v0": v0, "v_peri": v_peri, "impact_parameter": impact_parameter,
               "speed": speed, "cfl": cfl, "dt_cap": dt_cap, "dt_max": dt_max})
+
+
+def _encounter_orbit(impact_parameter, speed, m, h, start):
+    """Initial positions and velocities of the encounter and the invariants of its orbit.
+
+    Returns a dict: ``x``, ``v``, ``v0`` (relative speed), ``mu`` (reduced mass),
+    ``r_start``, ``E_rel`` (energy of the relative motion in the softened potential),
+    ``L`` (angular momentum) and ``v_peri`` (speed at r = 0 from energy conservation).
+    """
+    from sphcourse.constants import G
+    from sphcourse.solver.gravity import softened_phi
+
+    d0 = start * h
+    b = impact_parameter * h
+    v0 = speed * math.sqrt(2.0 * G * 2.0 * m / d0)
+    mu = 0.5 * m
+    x = np.array([[-0.5 * d0, -0.5 * b, 0.0], [0.5 * d0, 0.5 * b, 0.0]])
+    v = np.array([[0.5 * v0, 0.0, 0.0], [-0.5 * v0, 0.0, 0.0]])
+    r_start = math.hypot(d0, b)
+    E_rel = 0.5 * mu * v0**2 + G * m * m * float(softened_phi(r_start, h))
+    v_peri = math.sqrt(max(2.0 * (E_rel - G * m * m * float(softened_phi(0.0, h))) / mu, 0.0))
+    return {"x": x, "v": v, "v0": v0, "mu": mu, "r_start": r_start, "E_rel": E_rel,
+            "L": mu * v0 * b, "v_peri": v_peri}
+
+
+def _encounter_series(snapshots):
+    """Times, relative positions (particle 1 - particle 0) and largest |a| of every snapshot."""
+    ts = np.array([s["t"] for s in snapshots])
+    rel = np.array([s["x"][1] - s["x"][0] for s in snapshots])
+    acc = np.array([float(np.max(np.linalg.norm(s["dvdt"], axis=1))) for s in snapshots])
+    return ts, rel, acc
+
+
+def _closest_approach(rel):
+    """Smallest separation of the piecewise-linear path through the relative positions ``rel``.
+
+    The leapfrog drift is a straight line: the closest approach of each segment.
+    """
+    p0, seg = rel[:-1], rel[1:] - rel[:-1]
+    s_min = np.clip(-np.sum(p0 * seg, axis=1) / np.maximum(np.sum(seg * seg, axis=1), 1e-300), 0, 1)
+    return float(np.min(np.linalg.norm(p0 + s_min[:, None] * seg, axis=1)))
+
+
+def _pericentre(orbit, m, h):
+    """Pericentre of the exact orbit: the root of E = L^2 / (2 mu r^2) + G m^2 phi(r, h)."""
+    from scipy.optimize import brentq
+
+    from sphcourse.constants import G
+    from sphcourse.solver.gravity import softened_phi
+
+    L, mu, E_rel = orbit["L"], orbit["mu"], orbit["E_rel"]
+
+    def residual(r):
+        return L**2 / (2 * mu * r * r) + G * m * m * float(softened_phi(r, h)) - E_rel
+
+    return brentq(residual, 1e-9 * h, orbit["r_start"], xtol=1e-16 * h, rtol=1e-14)
+
+
+def _softened_peak_acceleration(m, h):
+    """The largest acceleration the softened law can give: G m max_r phi'(r, h)."""
+    from sphcourse.constants import G
+    from sphcourse.solver.gravity import softened_dphidr
+
+    rr = np.linspace(1e-6, 2.0, 200001) * h
+    return G * m * float(np.max(softened_dphidr(rr, h)))
 
 
 # --- planets ---------------------------------------------------------------------------------
@@ -531,8 +585,9 @@ def _body(state):
     return float(r[order][np.searchsorted(cum, 0.9)]), float(np.mean(state["rho"][core]))
 
 
-def planet_collision(n=300, v_over_escape=5.0, impact_parameter=0.0, t_end=5.0, cfl=0.3,
-                     energy_form="asymmetric", seed=0):
+def planet_collision(n: int = 300, v_over_escape: float = 5.0, impact_parameter: float = 0.0,
+                     t_end: float = 5.0, cfl: float = 0.3, energy_form: str = "asymmetric",
+                     seed: int = 0) -> StressResult:
     r"""Two small planets colliding at several times their mutual escape speed.
 
     A Jupiter-like :math:`n = 1` polytrope of about ``n`` particles
@@ -550,8 +605,8 @@ def planet_collision(n=300, v_over_escape=5.0, impact_parameter=0.0, t_end=5.0, 
         ``energy_error`` (largest over the run), ``E_int_initial_over_peak`` (the initial
         internal energy over its peak: the impact must heat the gas, so this is well below 1).
     """
-    from sphcourse.scenes.initial_conditions import make_planet
     from sphcourse.scenes import collision_scene, mutual_escape_speed
+    from sphcourse.scenes.initial_conditions import make_planet
 
     planet = make_planet(n, method="sea", seed=seed)
     M = float(planet.m.sum())
@@ -572,22 +627,16 @@ def planet_collision(n=300, v_over_escape=5.0, impact_parameter=0.0, t_end=5.0, 
         "E_int_initial_over_peak": float(h["E_internal"][0] / np.max(h["E_internal"])),
         **_physical_checks(state),
     }
-    default = (n == 300 and v_over_escape == 5.0 and impact_parameter == 0.0 and t_end == 5.0
-               and cfl == 0.3 and energy_form == "asymmetric" and seed == 0)
-    bounds = {"momentum_change": 1e-12,   # measured 8.3e-16: pair forces cancel to round-off
-              "energy_drift": 1.5e-3,     # measured 8.7e-4
-              "energy_error": 1.5e-3,     # measured 8.7e-4
-              "E_int_initial_over_peak": 0.12} if default else {}   # measured 0.060 (grew 16.7x)
-    bounds.update(_PHYSICAL_BOUNDS)
     return StressResult(
         case="planet-collision", description=scene.description, t=res.t, steps=res.steps,
-        wall_time=res.wall_time, state=state, history=h, measured=measured, bounds=bounds,
+        wall_time=res.wall_time, state=state, history=h, measured=measured,
         extra={"t_contact": scene.meta["t_contact"]},
         meta={"n": scene.particles.n, "v_rel": v_over_escape * v_esc, "v_esc": v_esc,
               "v_over_escape": v_over_escape, "R": R, "M": M, "energy_form": energy_form})
 
 
-def isolated_planet(n=300, t_end=30.0, relax_time=5.0, cfl=0.3, snapshot_every=10, seed=0):
+def isolated_planet(n: int = 300, t_end: float = 30.0, relax_time: float = 5.0, cfl: float = 0.3,
+                    snapshot_every: int = 10, seed: int = 0) -> StressResult:
     r"""A small relaxed planet left alone for ``t_end`` dynamical times.
 
     The planet (:func:`sphcourse.scenes.initial_conditions.make_planet`, about ``n`` particles) is first
@@ -609,8 +658,8 @@ def isolated_planet(n=300, t_end=30.0, relax_time=5.0, cfl=0.3, snapshot_every=1
     """
     from sphcourse.constants import G
     from sphcourse.io.planet_file import Planet
-    from sphcourse.scenes.initial_conditions import make_planet
     from sphcourse.scenes import planet_scene
+    from sphcourse.scenes.initial_conditions import make_planet
 
     planet = make_planet(n, method="sea", seed=seed)
     t0 = time.perf_counter()
@@ -642,17 +691,9 @@ def isolated_planet(n=300, t_end=30.0, relax_time=5.0, cfl=0.3, snapshot_every=1
         "virial_error": abs(float(h["E_total"][-1] / abs(h["E_potential"][-1])) + virial),
         **_physical_checks(state),
     }
-    default = (n == 300 and t_end == 30.0 and relax_time == 5.0 and cfl == 0.3 and seed == 0)
-    bounds = {"radius_drift": 0.05,          # measured 0.027
-              "core_density_drift": 0.03,    # measured 0.016
-              "energy_drift": 3e-5,          # measured 1.6e-5 (at the end)
-              "energy_error": 3e-4,          # measured 1.5e-4 (largest, at 4 t_dyn)
-              "momentum_change": 1e-12,      # measured 2.9e-17
-              "virial_error": 0.006} if default else {}   # measured 0.0030
-    bounds.update(_PHYSICAL_BOUNDS)
     return StressResult(
         case="isolated-planet", description=scene.description, t=res.t, steps=res.steps,
-        wall_time=wall, state=state, history=h, measured=measured, bounds=bounds,
+        wall_time=wall, state=state, history=h, measured=measured,
         extra={"t": np.array([s["t"] for s in res.snapshots]) / t_dyn, "r90": r90, "rho_core": core,
                "relax_steps": relaxed.steps},
         meta={"n": scene.particles.n, "t_dyn": t_dyn, "M": M, "t_end": t_end})
@@ -660,11 +701,11 @@ def isolated_planet(n=300, t_end=30.0, relax_time=5.0, cfl=0.3, snapshot_every=1
 
 # --- a clean stop --------------------------------------------------------------------------------
 def clean_stop(factor=10.0, n_steps=20):
-    """Run the manual's Sod set-up (Table 1) with a fixed step ``factor`` times its CFL limit.
+    r"""Run the manual's Sod set-up (Table 1) with a fixed step ``factor`` times its CFL limit.
 
-    The CFL limit is :math:`h/v_\\mathrm{sig}` of the initial state, with
-    :math:`v_\\mathrm{sig} = c + 1.2\\,\\alpha_\\Pi c` (the particles are at rest, so the
-    viscosity's :math:`\\beta_\\Pi` term is 0), :math:`c = \\sqrt{(\\gamma-1)e}` (Eqn. 9).
+    The CFL limit is :math:`h/v_\mathrm{sig}` of the initial state, with
+    :math:`v_\mathrm{sig} = c + 1.2\,\alpha_\Pi c` (the particles are at rest, so the
+    viscosity's :math:`\beta_\Pi` term is 0), :math:`c = \sqrt{(\gamma-1)e}` (Eqn. 9).
 
     Returns
     -------
@@ -739,7 +780,7 @@ def cached(case, cache=True, **params):
 
 
 # --- figures for the book page --------------------------------------------------------------------
-def plot_riemann(result, axes=None, title=None):
+def plot_riemann(result: StressResult, axes=None, title: str | None = None):
     """Density, velocity, pressure and internal energy of a :func:`riemann_case` against the exact solution.
 
     The comparison window is shaded. Returns the 2 x 2 array of axes.
@@ -759,14 +800,13 @@ def plot_riemann(result, axes=None, title=None):
     ex = riemann_exact(result, xs)
     fields = {"rho": st["rho"], "v": st["v"][:, 0], "p": st["p"], "e": st["e"]}
     exact = {"rho": ex.rho, "v": ex.u, "p": ex.p, "e": ex.e}
-    for ax, key in zip(np.ravel(axes), ("rho", "v", "p", "e")):
+    for ax, key in zip(np.ravel(axes), ("rho", "v", "p", "e"), strict=False):
         ax.axvspan(lo, hi, color="0.93", zorder=0)
         ax.plot(x[order], fields[key][order], ".", ms=2.5, label="SPH particles")
         ax.plot(xs, exact[key], "k-", lw=1.0, label="exact (Toro's solver)")
         ax.set_ylabel(LABELS[key])
         ax.set_xlim(lo - pad, hi + pad)
-        bound = result.bounds.get("L1_" + key, float("nan"))
-        ax.text(0.02, 0.93, f"L1 = {result.measured['L1_' + key]:.3g} (bound {bound:.3g})",
+        ax.text(0.02, 0.93, f"L1 = {result.measured['L1_' + key]:.3g}",
                 transform=ax.transAxes, fontsize=8, va="top")
     for ax in np.ravel(axes)[2:]:
         ax.set_xlabel(r"position $x$ (m)")
@@ -839,7 +879,7 @@ def plot_encounter(result, uncapped=None, axes=None):
     return axes
 
 
-def plot_planets(collision, isolated, axes=None):
+def plot_planets(collision: StressResult, isolated: StressResult, axes=None):
     """Energies of the collision against time; radius and core density of the isolated planet."""
     import matplotlib.pyplot as plt
 
@@ -856,11 +896,6 @@ def plot_planets(collision, isolated, axes=None):
     ex = isolated.extra
     axes[1].plot(ex["t"], ex["r90"] / ex["r90"][0] - 1, label="90 % radius")
     axes[1].plot(ex["t"], ex["rho_core"] / ex["rho_core"][0] - 1, label="core density")
-    b = isolated.bounds
-    for key in ("radius_drift", "core_density_drift"):
-        if key in b:
-            axes[1].axhline(b[key], color="grey", lw=0.6, ls="--")
-            axes[1].axhline(-b[key], color="grey", lw=0.6, ls="--")
     axes[1].set(xlabel=r"time ($t_\mathrm{dyn}$)", ylabel="relative change",
                 title="isolated planet: size and core")
     axes[1].legend(fontsize=8)

@@ -45,10 +45,10 @@ def plot_profiles(results, labels=None, exact=True, axes=None, xlim=(-0.4, 0.4),
     fig = axes[0].figure
     lo = {f: np.inf for f in LABELS}
     hi = {f: -np.inf for f in LABELS}
-    for res, lab in zip(results, labels):
+    for res, lab in zip(results, labels, strict=False):
         prof = profiles(res)
         inside = (prof["x"] >= xlim[0]) & (prof["x"] <= xlim[1])
-        for ax, f in zip(axes, ("rho", "v", "p", "e")):
+        for ax, f in zip(axes, ("rho", "v", "p", "e"), strict=False):
             ax.plot(prof["x"], prof[f], ".", ms=3, label=f"SPH: {lab}", **(style or {}))
             if inside.any():
                 lo[f] = min(lo[f], float(np.min(prof[f][inside])))
@@ -57,9 +57,9 @@ def plot_profiles(results, labels=None, exact=True, axes=None, xlim=(-0.4, 0.4),
     if exact and first.scene.exact is not None:
         xs = np.linspace(xlim[0], xlim[1], 2001)
         ex = first.scene.exact(xs, first.t)
-        for ax, q in zip(axes, (ex.rho, ex.u, ex.p, ex.e)):
+        for ax, q in zip(axes, (ex.rho, ex.u, ex.p, ex.e), strict=False):
             ax.plot(xs, q, "k-", lw=1.2, label="exact")
-    for ax, f in zip(axes, ("rho", "v", "p", "e")):
+    for ax, f in zip(axes, ("rho", "v", "p", "e"), strict=False):
         ax.set_ylabel(LABELS[f])
         ax.set_xlim(*xlim)
         if np.isfinite(lo[f]) and hi[f] > lo[f]:       # scale to what is inside the window

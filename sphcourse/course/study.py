@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from sphcourse.course.analysis import l1_errors
+from sphcourse.scenes import make_scene
 from sphcourse.scenes.initial_conditions import plummer_sphere
 from sphcourse.solver.engine import SimulationUnstable, run
-from sphcourse.scenes import make_scene
 
 __all__ = ["sweep", "Study", "code_version", "pareto_front", "gravity_tradeoff",
            "cached_run", "RunRecord"]
@@ -81,10 +81,12 @@ class Study:
 
     @property
     def times(self):
+        """Wall-clock times (s) of the stable rows."""
         return np.array([r["wall_time"] for r in self.stable])
 
     @property
     def errors(self):
+        """Errors (the sweep's metric) of the stable rows."""
         return np.array([r["error"] for r in self.stable])
 
     def pareto(self):
@@ -97,9 +99,11 @@ class Study:
         return min(ok, key=lambda r: r["wall_time"]) if ok else None
 
     def label(self, row):
+        """The settings of ``row`` as ``key=value, ...``."""
         return ", ".join(f"{k}={v}" for k, v in row["settings"].items())
 
     def to_markdown(self, columns=None):
+        """A markdown table of all rows: the settings (or ``columns``), error, times and steps."""
         keys = columns or list(self.rows[0]["settings"]) if self.rows else []
         head = "| " + " | ".join(keys + [self.metric, "wall time (s)", "compile (s)", "steps"]) + " |"
         sep = "|" + "---|" * (len(keys) + 4)
@@ -198,7 +202,7 @@ def sweep(scene, grid=None, settings=None, base=None, metric="L1(rho)", repeats=
     combos = []
     if grid:
         keys = list(grid)
-        combos += [dict(zip(keys, vals)) for vals in itertools.product(*(grid[k] for k in keys))]
+        combos += [dict(zip(keys, vals, strict=True)) for vals in itertools.product(*(grid[k] for k in keys))]
     combos += list(settings or [])
     if not combos:
         raise ValueError("sweep needs a grid or a list of settings")
@@ -298,13 +302,16 @@ class RunRecord:
 
     @property
     def t(self):
+        """Time reached (s)."""
         return self.summary["t_final"]
 
     @property
     def steps(self):
+        """Number of steps taken."""
         return self.summary["steps"]
 
     def energy_drift(self):
+        """Relative change of the total energy over the run, (E_end - E_0) / |E_0|."""
         e = self.history["E_total"]
         return float((e[-1] - e[0]) / abs(e[0]))
 

@@ -1,4 +1,4 @@
-"""Exact Riemann solver for the one-dimensional Euler equations of an ideal gas.
+r"""Exact Riemann solver for the one-dimensional Euler equations of an ideal gas.
 
 The solver follows the method of chapter 4 of E. F. Toro, *Riemann Solvers
 and Numerical Methods for Fluid Dynamics* (3rd ed., Springer, 2009).
@@ -9,10 +9,10 @@ The Riemann problem is the initial-value problem
 
 .. math::
 
-    \\mathbf U(x, 0) = \\begin{cases} \\mathbf U_L & x < x_0 \\\\
-                                       \\mathbf U_R & x \\ge x_0 \\end{cases}
+    \mathbf U(x, 0) = \begin{cases} \mathbf U_L & x < x_0 \\
+                                       \mathbf U_R & x \ge x_0 \end{cases}
 
-for the Euler equations with the ideal-gas law :math:`p = (\\gamma - 1)\\rho e`.
+for the Euler equations with the ideal-gas law :math:`p = (\gamma - 1)\rho e`.
 Its solution is self-similar: it depends on :math:`x` and :math:`t` only
 through :math:`S = (x - x_0)/t`.  It consists of a left wave (shock or
 rarefaction), a contact discontinuity and a right wave (shock or
@@ -50,10 +50,12 @@ Sod's shock tube (Toro's test 1):
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = [
     "StarState",
@@ -76,7 +78,7 @@ MAX_ITERATIONS = 200
 # ---------------------------------------------------------------------------
 @dataclass(frozen=True)
 class StarState:
-    """Solution of the Riemann problem in the star region.
+    r"""Solution of the Riemann problem in the star region.
 
     Attributes
     ----------
@@ -89,7 +91,7 @@ class StarState:
         ``nan``, when a vacuum is present (use :func:`wave_speeds` for the
         speeds of the vacuum fronts).
     rho_star_left, rho_star_right : float
-        Densities :math:`\\rho_{*L}` and :math:`\\rho_{*R}` left and right of
+        Densities :math:`\rho_{*L}` and :math:`\rho_{*R}` left and right of
         the contact; ``0.0`` when a vacuum is present.
     left_wave, right_wave : str
         ``'shock'`` or ``'rarefaction'``.  ``'none'`` when the initial state
@@ -111,7 +113,7 @@ class StarState:
 
 
 class RiemannSolution(NamedTuple):
-    """Primitive variables of the exact solution sampled at positions ``x``.
+    r"""Primitive variables of the exact solution sampled at positions ``x``.
 
     It is a named tuple, so it unpacks as ``rho, u, p, e = solution``.
     Every field is a ``float`` array with the shape of the ``x`` passed to
@@ -126,8 +128,8 @@ class RiemannSolution(NamedTuple):
     p : numpy.ndarray
         Pressure (exactly ``0`` in vacuum).
     e : numpy.ndarray
-        Specific internal energy :math:`p / ((\\gamma - 1)\\rho)`, set to
-        ``0`` where :math:`\\rho = 0`.
+        Specific internal energy :math:`p / ((\gamma - 1)\rho)`, set to
+        ``0`` where :math:`\rho = 0`.
     """
 
     rho: np.ndarray
@@ -193,7 +195,7 @@ def _check_state(state, side: str) -> tuple[float, float, float]:
 # Pressure function and its root
 # ---------------------------------------------------------------------------
 def _sound_speed(rho: float, p: float, gamma: float) -> float:
-    """Sound speed :math:`c = \\sqrt{\\gamma p / \\rho}` (0 for vacuum)."""
+    r"""Sound speed :math:`c = \sqrt{\gamma p / \rho}` (0 for vacuum)."""
     return math.sqrt(gamma * p / rho) if rho > 0.0 else 0.0
 
 
@@ -282,7 +284,7 @@ def _initial_guess(rho_l, u_l, p_l, c_l, rho_r, u_r, p_r, c_r, gamma) -> float:
 
 
 def _solve_pressure(rho_l, u_l, p_l, c_l, rho_r, u_r, p_r, c_r, gamma) -> float:
-    """Root :math:`p_*` of :math:`f(p) = f_L(p) + f_R(p) + \\Delta u`, Toro (4.5).
+    r"""Root :math:`p_*` of :math:`f(p) = f_L(p) + f_R(p) + \Delta u`, Toro (4.5).
 
     Newton-Raphson iteration, Toro (4.44), stopped on the relative pressure
     change of Toro (4.45) with tolerance :data:`PRESSURE_TOLERANCE`.  Because
@@ -404,8 +406,8 @@ def _star(left, right, gamma):
     )
 
 
-def star_state(left, right, gamma=1.4) -> StarState:
-    """Solve the Riemann problem for the star region.
+def star_state(left: Sequence[float], right: Sequence[float], gamma: float = 1.4) -> StarState:
+    r"""Solve the Riemann problem for the star region.
 
     Parameters
     ----------
@@ -435,7 +437,7 @@ def star_state(left, right, gamma=1.4) -> StarState:
 
     .. math::
 
-        f(p) = f_L(p; \\mathbf W_L) + f_R(p; \\mathbf W_R) + (u_R - u_L) = 0,
+        f(p) = f_L(p; \mathbf W_L) + f_R(p; \mathbf W_R) + (u_R - u_L) = 0,
 
     found by a bracketed Newton-Raphson iteration, Toro (4.44), started from
     an adaptive PVRS / two-rarefaction / two-shock guess, Toro (4.46)-(4.48),
@@ -446,7 +448,7 @@ def star_state(left, right, gamma=1.4) -> StarState:
     :math:`p_* > p_K` and a rarefaction otherwise.
 
     When the pressure positivity condition, Toro (4.40),
-    :math:`2 (c_L + c_R)/(\\gamma - 1) > u_R - u_L`, fails, or when one of
+    :math:`2 (c_L + c_R)/(\gamma - 1) > u_R - u_L`, fails, or when one of
     the initial states is vacuum, there is no star region: ``vacuum`` is
     ``True``, ``p_star`` and the star densities are 0, and ``u_star`` is
     ``nan`` (Toro, section 4.6).
@@ -515,10 +517,10 @@ def _wave_speeds(left, right, gamma, star: StarState) -> dict[str, float]:
     return speeds
 
 
-def wave_speeds(left, right, gamma=1.4) -> dict[str, float]:
-    """Speeds of all waves of the Riemann problem, ordered left to right.
+def wave_speeds(left: Sequence[float], right: Sequence[float], gamma: float = 1.4) -> dict[str, float]:
+    r"""Speeds of all waves of the Riemann problem, ordered left to right.
 
-    Each wave is the straight line :math:`x = x_0 + s\\,t` in the
+    Each wave is the straight line :math:`x = x_0 + s\,t` in the
     :math:`x`-:math:`t` plane, so the wave diagram is drawn by plotting these
     lines.
 
@@ -551,8 +553,8 @@ def wave_speeds(left, right, gamma=1.4) -> dict[str, float]:
 
         With a vacuum (Toro, section 4.6) there is no contact; the tail of a
         rarefaction that borders the vacuum is the vacuum front,
-        ``'left_tail'`` :math:`= u_L + 2c_L/(\\gamma-1)` and/or
-        ``'right_tail'`` :math:`= u_R - 2c_R/(\\gamma-1)`, and a side whose
+        ``'left_tail'`` :math:`= u_L + 2c_L/(\gamma-1)` and/or
+        ``'right_tail'`` :math:`= u_R - 2c_R/(\gamma-1)`, and a side whose
         initial state is vacuum contributes no entry.
 
     Raises
@@ -679,9 +681,34 @@ def _internal_energy(rho, p, gamma):
     return e
 
 
-def exact_solution(x, t, left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1),
-                   gamma=1.4, x0=0.0) -> RiemannSolution:
-    """Exact solution of the Riemann problem at positions ``x`` and time ``t``.
+def _check_points(x, t, x0):
+    """Positions as a float array, time and discontinuity as floats; all finite, ``t >= 0``."""
+    t = _check_scalar(t, "t")
+    x0 = _check_scalar(x0, "x0")
+    if t < 0.0:
+        raise ValueError(f"t must be non-negative, got {t!r}")
+    try:
+        x = np.array(x, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError("x must be a real number or an array of real numbers") from None
+    if not np.all(np.isfinite(x)):
+        raise ValueError("x must contain only finite values")
+    return x, t, x0
+
+
+def _initial_data(x, x0, left, right):
+    """The initial states at ``t = 0``: left for ``x < x0``, right for ``x >= x0``."""
+    is_left = x < x0
+    rho = np.where(is_left, left[0], right[0])
+    u = np.where(is_left, left[1], right[1])
+    p = np.where(is_left, left[2], right[2])
+    return rho, u, p
+
+
+def exact_solution(x: ArrayLike, t: float, left: Sequence[float] = (1.0, 0.0, 1.0),
+                   right: Sequence[float] = (0.125, 0.0, 0.1), gamma: float = 1.4,
+                   x0: float = 0.0) -> RiemannSolution:
+    r"""Exact solution of the Riemann problem at positions ``x`` and time ``t``.
 
     Parameters
     ----------
@@ -705,8 +732,8 @@ def exact_solution(x, t, left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1),
     -------
     RiemannSolution
         Named tuple of float arrays ``rho, u, p, e`` with the shape of ``x``;
-        ``e`` is the specific internal energy :math:`p/((\\gamma-1)\\rho)`,
-        0 where :math:`\\rho = 0`.
+        ``e`` is the specific internal energy :math:`p/((\gamma-1)\rho)`,
+        0 where :math:`\rho = 0`.
 
     Raises
     ------
@@ -718,15 +745,15 @@ def exact_solution(x, t, left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1),
     -----
     The solution is sampled as a function of :math:`S = (x - x_0)/t`
     following Toro, section 4.5: points left of the contact
-    (:math:`S \\le u_*`) take the left state, the left star state or, inside
+    (:math:`S \le u_*`) take the left state, the left star state or, inside
     a left rarefaction, the fan solution Toro (4.56); points right of it
     take the right state, the right star state or the fan Toro (4.63).
     Shock and rarefaction speeds are those returned by :func:`wave_speeds`.
 
-    Vacuum (Toro, section 4.6) is sampled with :math:`\\rho = p = e = 0`.
+    Vacuum (Toro, section 4.6) is sampled with :math:`\rho = p = e = 0`.
     Next to a single vacuum side, the velocity in the vacuum is that of the
-    vacuum front (the escape speed :math:`u_L + 2c_L/(\\gamma-1)` or
-    :math:`u_R - 2c_R/(\\gamma-1)`); in a vacuum generated between two
+    vacuum front (the escape speed :math:`u_L + 2c_L/(\gamma-1)` or
+    :math:`u_R - 2c_R/(\gamma-1)`); in a vacuum generated between two
     rarefactions it is :math:`S` itself, which joins continuously the
     velocities at the two fronts.
 
@@ -742,27 +769,13 @@ def exact_solution(x, t, left=(1.0, 0.0, 1.0), right=(0.125, 0.0, 0.1),
     gamma = _check_gamma(gamma)
     left = _check_state(left, "left")
     right = _check_state(right, "right")
-    t = _check_scalar(t, "t")
-    x0 = _check_scalar(x0, "x0")
-    if t < 0.0:
-        raise ValueError(f"t must be non-negative, got {t!r}")
-    try:
-        x = np.array(x, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError("x must be a real number or an array of real numbers") from None
-    if not np.all(np.isfinite(x)):
-        raise ValueError("x must contain only finite values")
-
+    x, t, x0 = _check_points(x, t, x0)
     if t == 0.0:
-        is_left = x < x0
-        rho = np.where(is_left, left[0], right[0])
-        u = np.where(is_left, left[1], right[1])
-        p = np.where(is_left, left[2], right[2])
+        rho, u, p = _initial_data(x, x0, left, right)
     else:
         star = _star(left, right, gamma)
         speeds = _wave_speeds(left, right, gamma, star)
-        s = (x - x0) / t
-        rho, u, p = _sample(s, left, right, gamma, star, speeds)
+        rho, u, p = _sample((x - x0) / t, left, right, gamma, star, speeds)
     rho = np.asarray(rho, dtype=float)
     u = np.asarray(u, dtype=float)
     p = np.asarray(p, dtype=float)

@@ -55,6 +55,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = ["SedovProfiles", "sedov_profiles", "sedov_xi0", "shock_radius", "sedov_solution",
            "sedov_closed_form"]
@@ -74,20 +75,20 @@ def _check_gamma(gamma):
 
 @dataclass(frozen=True)
 class SedovProfiles:
-    """The dimensionless Sedov–Taylor solution for one gamma.
+    r"""The dimensionless Sedov–Taylor solution for one gamma.
 
     Attributes
     ----------
     gamma : float
     xi0 : float
-        The constant of :math:`R = \\xi_0 (E t^2/\\rho_0)^{1/5}`.
+        The constant of :math:`R = \xi_0 (E t^2/\rho_0)^{1/5}`.
     xi : ndarray
-        :math:`\\xi = r/R` from the centre (0) to the shock (1), increasing.
+        :math:`\xi = r/R` from the centre (0) to the shock (1), increasing.
     density, velocity, pressure : ndarray
-        :math:`\\psi = \\rho/\\rho_0`, :math:`\\varphi = v/\\dot R`,
-        :math:`\\pi = p/(\\rho_0\\dot R^2)` on ``xi``.
+        :math:`\psi = \rho/\rho_0`, :math:`\varphi = v/\dot R`,
+        :math:`\pi = p/(\rho_0\dot R^2)` on ``xi``.
     energy_integral : float
-        :math:`\\int_0^1 (\\psi\\varphi^2/2 + \\pi/(\\gamma-1))\\,\\xi^2\\,d\\xi`.
+        :math:`\int_0^1 (\psi\varphi^2/2 + \pi/(\gamma-1))\,\xi^2\,d\xi`.
     """
 
     gamma: float
@@ -138,15 +139,15 @@ def _profiles(gamma, xi_min, rtol):
                          energy_integral=J)
 
 
-def sedov_profiles(gamma=5.0 / 3.0, xi_min=1e-4, rtol=1e-10):
-    """Integrate the Sedov–Taylor similarity equations for ``gamma``.
+def sedov_profiles(gamma: float = 5.0 / 3.0, xi_min: float = 1e-4, rtol: float = 1e-10) -> SedovProfiles:
+    r"""Integrate the Sedov–Taylor similarity equations for ``gamma``.
 
     Parameters
     ----------
     gamma : float
         Adiabatic index, 1 < gamma < 7.
     xi_min : float
-        The integration stops at :math:`\\xi = ` ``xi_min`` (the centre is a singular point of
+        The integration stops at :math:`\xi = ` ``xi_min`` (the centre is a singular point of
         the equations; the energy left inside is added analytically).
     rtol : float
         Relative tolerance of the Runge–Kutta integration.
@@ -154,12 +155,12 @@ def sedov_profiles(gamma=5.0 / 3.0, xi_min=1e-4, rtol=1e-10):
     Returns
     -------
     SedovProfiles
-        The dimensionless profiles and :math:`\\xi_0` (cached per argument set).
+        The dimensionless profiles and :math:`\xi_0` (cached per argument set).
     """
     return _profiles(_check_gamma(gamma), float(xi_min), float(rtol))
 
 
-def sedov_xi0(gamma=5.0 / 3.0):
+def sedov_xi0(gamma: float = 5.0 / 3.0) -> float:
     r"""The constant :math:`\xi_0(\gamma)` of :math:`R = \xi_0 (E t^2/\rho_0)^{1/5}`.
 
     Computed from the energy integral of the similarity solution (:func:`sedov_profiles`).
@@ -169,7 +170,7 @@ def sedov_xi0(gamma=5.0 / 3.0):
     return sedov_profiles(gamma).xi0
 
 
-def shock_radius(t, E=1.0, rho0=1.0, gamma=5.0 / 3.0):
+def shock_radius(t: ArrayLike, E: float = 1.0, rho0: float = 1.0, gamma: float = 5.0 / 3.0) -> np.ndarray:
     r"""Sedov–Taylor shock radius :math:`R(t) = \xi_0 (E t^2/\rho_0)^{1/5}`.
 
     Parameters
@@ -186,7 +187,8 @@ def shock_radius(t, E=1.0, rho0=1.0, gamma=5.0 / 3.0):
     return sedov_xi0(gamma) * (E * t**2 / rho0) ** 0.2
 
 
-def sedov_solution(r, t, E=1.0, rho0=1.0, gamma=5.0 / 3.0):
+def sedov_solution(r: ArrayLike, t: float, E: float = 1.0, rho0: float = 1.0,
+                   gamma: float = 5.0 / 3.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Density, radial velocity, pressure and internal energy of the blast at radii ``r``, time ``t``.
 
     Outside the shock the gas is at rest with density ``rho0`` and zero pressure.
@@ -214,7 +216,7 @@ def sedov_solution(r, t, E=1.0, rho0=1.0, gamma=5.0 / 3.0):
     return rho, v, p, e
 
 
-def sedov_closed_form(gamma=5.0 / 3.0, n=20001):
+def sedov_closed_form(gamma: float = 5.0 / 3.0, n: int = 20001) -> dict[str, float | np.ndarray]:
     r"""Sedov's closed-form (parametric) solution, spherical, uniform medium.
 
     An independent evaluation of the same problem: with the parameter

@@ -74,6 +74,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from sphcourse.constants import G as G_SI
 from sphcourse.solver._jit import PARALLEL_MIN_N, jit, prange, serial_and_parallel
@@ -81,8 +82,6 @@ from sphcourse.solver.neighbours import as_positions
 
 __all__ = ["GRAVITY_METHODS", "gravity", "brute_gravity", "tree_gravity",
            "gravity_numpy", "softened_dphidr", "softened_phi", "potential_energy"]
-
-#: Newton's constant in SI units (m^3 kg^-1 s^-2).
 
 #: Pair interactions below which the serial twin of a kernel is used. The library's
 #: O(N) kernels switch at PARALLEL_MIN_N particles with a few dozen neighbours
@@ -170,7 +169,7 @@ def _radial_args(r, h):
     return np.ascontiguousarray(rb).ravel(), np.ascontiguousarray(hb).ravel(), rb.shape
 
 
-def softened_dphidr(r, h):
+def softened_dphidr(r: ArrayLike, h: ArrayLike) -> np.ndarray:
     r"""Softened radial derivative :math:`d\phi/dr` of a unit point mass, Eqn. (11).
 
     Cubic-spline softening with support :math:`2h`; equal to :math:`1/r^2`
@@ -195,7 +194,7 @@ def softened_dphidr(r, h):
     return out.reshape(shape)
 
 
-def softened_phi(r, h):
+def softened_phi(r: ArrayLike, h: ArrayLike) -> np.ndarray:
     r"""Softened potential :math:`\phi(r, h)` of a unit point mass, the integral of Eqn. (11).
 
     Normalised so that :math:`\phi = -1/r` for :math:`r \ge 2h`;
@@ -263,9 +262,11 @@ def _brute_row(i, px, py, pz, m, h, h4, want_phi, acc, phi):
 
 
 def _brute(px, py, pz, m, h, h4, want_phi, acc, phi):
-    """Direct sum over all pairs, parallel over particles. The body is one compiled
-    function shared by the serial and the parallel twin (compiled once; the two
-    give bitwise the same numbers)."""
+    """Direct sum over all pairs, parallel over particles.
+
+    The body is one compiled function shared by the serial and the parallel twin
+    (compiled once; the two give bitwise the same numbers).
+    """
     for i in prange(px.size):
         _brute_row(i, px, py, pz, m, h, h4, want_phi, acc, phi)
 
@@ -274,6 +275,85 @@ _brute_serial, _brute_parallel = serial_and_parallel(_brute)
 
 
 # --- Barnes–Hut tree -----------------------------------------------------------------
+@jit(inline="always")
+def _bounding_cube(px, py, pz):
+    """Centre and half side of the cube around all particles (a little larger, never 0)."""
+    lo = np.array([px.min(), py.min(), pz.min()])
+    hi = np.array([px.max(), py.max(), pz.max()])
+    half = 0.5 * max(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2])
+    if half == 0.0:
+        half = 1.0
+    half *= 1.0 + 1e-12
+    return 0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2]), half
+
+
+@jit(inline="always")
+def _at_one_point(order, s, e, px, py, pz):
+    """True when the particles ``order[s:e]`` all sit at the same point."""
+    j0 = order[s]
+    for t in range(s + 1, e):
+        j = order[t]
+        if px[j] != px[j0] or py[j] != py[j0] or pz[j] != pz[j0]:
+            return False
+    return True
+
+
+@jit(inline="always")
+def _sort_into_octants(order, tmp, s, e, px, py, pz, cx, cy, cz, counts, offs):
+    """Counting sort (stable) of ``order[s:e]`` into the 8 octants about (cx, cy, cz).
+
+    Afterwards octant c holds ``order[offs[c]:offs[c + 1]]``.
+    """
+    for c in range(8):
+        counts[c] = 0
+    for t in range(s, e):
+        j = order[t]
+        c = (4 if px[j] > cx else 0) + (2 if py[j] > cy else 0) + (1 if pz[j] > cz else 0)
+        counts[c] += 1
+    offs[0] = s
+    for c in range(8):
+        offs[c + 1] = offs[c] + counts[c]
+    for c in range(8):
+        counts[c] = offs[c]
+    for t in range(s, e):
+        j = order[t]
+        c = (4 if px[j] > cx else 0) + (2 if py[j] > cy else 0) + (1 if pz[j] > cz else 0)
+        tmp[counts[c]] = j
+        counts[c] += 1
+    for t in range(s, e):
+        order[t] = tmp[t]
+
+
+@jit(inline="always")
+def _push_children(st_s, st_e, st_d, st_p, st_c, top, offs, depth, k, cx, cy, cz, hf):
+    """Push the non-empty octants of node k; returns the new stack height.
+
+    The last octant is pushed first, so octant 0 is created next (pre-order).
+    """
+    q = 0.5 * hf
+    for c in range(7, -1, -1):
+        if offs[c + 1] > offs[c]:
+            st_s[top] = offs[c]
+            st_e[top] = offs[c + 1]
+            st_d[top] = depth + 1
+            st_p[top] = k
+            st_c[top, 0] = cx + (q if c & 4 else -q)
+            st_c[top, 1] = cy + (q if c & 2 else -q)
+            st_c[top, 2] = cz + (q if c & 1 else -q)
+            st_c[top, 3] = q
+            top += 1
+    return top
+
+
+@jit(inline="always")
+def _skip_pointers(parent, nn):
+    """``skip[k]``: the first node after node k's subtree, from the parents (pre-order)."""
+    size = np.ones(nn, np.int64)
+    for k in range(nn - 1, 0, -1):
+        size[parent[k]] += size[k]
+    return np.arange(nn) + size
+
+
 @jit
 def _build_tree_capped(px, py, pz, leaf_size, max_depth, cap):
     """Build a 2^d-tree (octree in 3-D) over the particles; flat arrays, pre-order.
@@ -287,17 +367,11 @@ def _build_tree_capped(px, py, pz, leaf_size, max_depth, cap):
     n = px.size
     order = np.arange(n)
     tmp = np.empty(n, np.int64)
-    lo = np.array([px.min(), py.min(), pz.min()])
-    hi = np.array([px.max(), py.max(), pz.max()])
-    half = 0.5 * max(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2])
-    if half == 0.0:
-        half = 1.0
-    half *= 1.0 + 1e-12
     start = np.empty(cap, np.int64)
     end = np.empty(cap, np.int64)
     side = np.empty(cap)
     parent = np.empty(cap, np.int64)
-    # explicit stack of nodes to create: range, cube centre, half side, depth, parent
+    # explicit stack of nodes to create: range, depth, parent, cube centre and half side
     st_s = np.empty(8 * (max_depth + 2), np.int64)
     st_e = np.empty_like(st_s)
     st_d = np.empty_like(st_s)
@@ -307,10 +381,7 @@ def _build_tree_capped(px, py, pz, leaf_size, max_depth, cap):
     st_e[0] = n
     st_d[0] = 0
     st_p[0] = -1
-    st_c[0, 0] = 0.5 * (lo[0] + hi[0])
-    st_c[0, 1] = 0.5 * (lo[1] + hi[1])
-    st_c[0, 2] = 0.5 * (lo[2] + hi[2])
-    st_c[0, 3] = half
+    st_c[0, 0], st_c[0, 1], st_c[0, 2], st_c[0, 3] = _bounding_cube(px, py, pz)
     top = 1
     nn = 0
     counts = np.zeros(8, np.int64)
@@ -319,68 +390,25 @@ def _build_tree_capped(px, py, pz, leaf_size, max_depth, cap):
         top -= 1
         s = st_s[top]
         e = st_e[top]
-        depth = st_d[top]
-        cx = st_c[top, 0]
-        cy = st_c[top, 1]
-        cz = st_c[top, 2]
-        hf = st_c[top, 3]
         if nn == cap:
             return order, start, end, side, np.zeros(0, np.int64)
         k = nn
         nn += 1
         start[k] = s
         end[k] = e
-        side[k] = 2.0 * hf
+        side[k] = 2.0 * st_c[top, 3]
         parent[k] = st_p[top]
-        if e - s <= leaf_size or depth >= max_depth:
+        if e - s <= leaf_size or st_d[top] >= max_depth:
             continue
-        # all particles of the node at one point: a leaf, whatever its size
-        same = True
-        j0 = order[s]
-        for t in range(s + 1, e):
-            j = order[t]
-            if px[j] != px[j0] or py[j] != py[j0] or pz[j] != pz[j0]:
-                same = False
-                break
-        if same:
+        if _at_one_point(order, s, e, px, py, pz):     # a leaf, whatever its size
             continue
-        # counting sort of the node's particles into the 8 octants (stable)
-        for c in range(8):
-            counts[c] = 0
-        for t in range(s, e):
-            j = order[t]
-            c = (4 if px[j] > cx else 0) + (2 if py[j] > cy else 0) + (1 if pz[j] > cz else 0)
-            counts[c] += 1
-        offs[0] = s
-        for c in range(8):
-            offs[c + 1] = offs[c] + counts[c]
-        for c in range(8):
-            counts[c] = offs[c]
-        for t in range(s, e):
-            j = order[t]
-            c = (4 if px[j] > cx else 0) + (2 if py[j] > cy else 0) + (1 if pz[j] > cz else 0)
-            tmp[counts[c]] = j
-            counts[c] += 1
-        for t in range(s, e):
-            order[t] = tmp[t]
-        # push the non-empty children, last octant first, so octant 0 is created next
-        q = 0.5 * hf
-        for c in range(7, -1, -1):
-            if offs[c + 1] > offs[c]:
-                st_s[top] = offs[c]
-                st_e[top] = offs[c + 1]
-                st_d[top] = depth + 1
-                st_p[top] = k
-                st_c[top, 0] = cx + (q if c & 4 else -q)
-                st_c[top, 1] = cy + (q if c & 2 else -q)
-                st_c[top, 2] = cz + (q if c & 1 else -q)
-                st_c[top, 3] = q
-                top += 1
-    size = np.ones(nn, np.int64)
-    for k in range(nn - 1, 0, -1):
-        size[parent[k]] += size[k]
-    skip = np.arange(nn) + size
-    return order, start[:nn], end[:nn], side[:nn], skip
+        cx = st_c[top, 0]
+        cy = st_c[top, 1]
+        cz = st_c[top, 2]
+        _sort_into_octants(order, tmp, s, e, px, py, pz, cx, cy, cz, counts, offs)
+        top = _push_children(st_s, st_e, st_d, st_p, st_c, top, offs, st_d[top], k,
+                             cx, cy, cz, st_c[top, 3])
+    return order, start[:nn], end[:nn], side[:nn], _skip_pointers(parent, nn)
 
 
 def _build_tree(px, py, pz, leaf_size, max_depth=_MAX_DEPTH):
@@ -460,8 +488,10 @@ def _node_moments(xs, ys, zs, ms, hs, start, end):
 
 @jit
 def _groups(start, end, skip, group_size):
-    """The largest nodes holding at most ``group_size`` particles (or leaves): they
-    partition the particles into contiguous runs of the tree order."""
+    """The largest nodes holding at most ``group_size`` particles (or leaves).
+
+    They partition the particles into contiguous runs of the tree order.
+    """
     nn = skip.size
     out = np.empty(nn, np.int64)
     ng = 0
@@ -476,118 +506,150 @@ def _groups(start, end, skip, group_size):
     return out[:ng]
 
 
+@jit(inline="always")
+def _walk_group(gk, node, skip, start, end, quadrupole, lst, rs, re):
+    """The tree walk of group ``gk``: accepted nodes into ``lst``, opened leaves into runs.
+
+    A node is accepted for the whole group when it passes the opening test from
+    the point of the group's bounding sphere nearest to it, hence for every
+    particle of the group. Returns ``(nl, nr)``: the nodes ``lst[:nl]`` (centre
+    of mass, mass, quadrupole) and the runs ``rs[:nr]:re[:nr]`` of particles
+    (adjacent leaves merged) to sum directly.
+    """
+    nn = skip.size
+    gx = node[gk, 0]
+    gy = node[gk, 1]
+    gz = node[gk, 2]
+    rg = node[gk, 5]
+    hg2 = 2.0 * node[gk, 6]
+    nl = 0
+    nr = 0
+    k = 0
+    while k < nn:
+        dx = gx - node[k, 0]
+        dy = gy - node[k, 1]
+        dz = gz - node[k, 2]
+        d2 = dx * dx + dy * dy + dz * dz
+        lim = max(node[k, 4], hg2 + node[k, 5]) + rg
+        if d2 > lim * lim:
+            for col in range(4):
+                lst[nl, col] = node[k, col]
+            if quadrupole:
+                for col in range(6):
+                    lst[nl, 4 + col] = node[k, 8 + col]
+            nl += 1
+            k = skip[k]
+        elif skip[k] == k + 1:
+            if nr > 0 and re[nr - 1] == start[k]:
+                re[nr - 1] = end[k]          # adjacent leaf: extend the run
+            else:
+                rs[nr] = start[k]
+                re[nr] = end[k]
+                nr += 1
+            k += 1
+        else:
+            k += 1
+    return nl, nr
+
+
+@jit(inline="always")
+def _add_monopoles(xi, yi, zi, lst, nl, ax, ay, az, ph):
+    """Add the monopoles of the accepted nodes ``lst[:nl]`` to the sums of one particle."""
+    for q in range(nl):
+        dx = xi - lst[q, 0]
+        dy = yi - lst[q, 1]
+        dz = zi - lst[q, 2]
+        inv_r = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
+        mr = lst[q, 3] * inv_r
+        f = mr * inv_r * inv_r
+        ax -= f * dx
+        ay -= f * dy
+        az -= f * dz
+        ph -= mr
+    return ax, ay, az, ph
+
+
+@jit(inline="always")
+def _add_quadrupoles(xi, yi, zi, lst, nl, ax, ay, az, ph):
+    """Add monopole and quadrupole of the accepted nodes ``lst[:nl]`` to the sums of one particle."""
+    for q in range(nl):
+        dx = xi - lst[q, 0]
+        dy = yi - lst[q, 1]
+        dz = zi - lst[q, 2]
+        inv_r2 = 1.0 / (dx * dx + dy * dy + dz * dz)
+        inv_r = math.sqrt(inv_r2)
+        mr = lst[q, 3] * inv_r
+        qx = lst[q, 4] * dx + lst[q, 7] * dy + lst[q, 8] * dz
+        qy = lst[q, 7] * dx + lst[q, 5] * dy + lst[q, 9] * dz
+        qz = lst[q, 8] * dx + lst[q, 9] * dy + lst[q, 6] * dz
+        inv_r5 = inv_r * inv_r2 * inv_r2
+        rqr = (dx * qx + dy * qy + dz * qz) * inv_r5
+        f = (mr + 2.5 * rqr) * inv_r2
+        ax += qx * inv_r5 - f * dx
+        ay += qy * inv_r5 - f * dy
+        az += qz * inv_r5 - f * dz
+        ph -= mr + 0.5 * rqr
+    return ax, ay, az, ph
+
+
+@jit(inline="always")
+def _add_direct(s, xs, ys, zs, ms, hs, h4s, rs, re, nr, ax, ay, az, ph):
+    """Add the exact softened pair law of the runs ``rs[:nr]:re[:nr]`` to the sums of particle ``s``.
+
+    ``s`` is a position in tree order; the particle itself is left out.
+    """
+    xi = xs[s]
+    yi = ys[s]
+    zi = zs[s]
+    hi = hs[s]
+    h4i = h4s[s]
+    for q in range(nr):
+        for t in range(rs[q], re[q]):
+            dx = xi - xs[t]
+            dy = yi - ys[t]
+            dz = zi - zs[t]
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 >= h4i and r2 >= h4s[t]:
+                inv_r = 1.0 / math.sqrt(r2)
+                mr = ms[t] * inv_r
+                f = mr * inv_r * inv_r
+                ax -= f * dx
+                ay -= f * dy
+                az -= f * dz
+                ph -= mr
+            elif t != s:
+                g, p = _softened_pair(r2, hi, hs[t])
+                f = ms[t] * g
+                ax -= f * dx
+                ay -= f * dy
+                az -= f * dz
+                ph += ms[t] * p
+    return ax, ay, az, ph
+
+
 @jit
 def _walk_chunk(c, xs, ys, zs, ms, hs, h4s, order, start, end, skip, node, groups, n_chunks,
                 quadrupole, want_phi, acc, phi):
     """Walk the groups c, c + n_chunks, ... and write acc/phi of their particles.
 
-    A node is accepted for the whole group when it passes the opening test from
-    the point of the group's bounding sphere nearest to it, hence for every
-    particle of the group. ``node[k]`` holds: centre of mass (3), mass,
-    max(side/theta, 2 h_max + b_max), b_max, h_max, side, quadrupole (6).
+    ``node[k]`` holds: centre of mass (3), mass, max(side/theta, 2 h_max + b_max),
+    b_max, h_max, side, quadrupole (6). Each particle's sum is the multipoles of
+    its group's accepted nodes, then the direct sum over the opened leaves, in
+    that order.
     """
     nn = skip.size
-    ng = groups.size
     lst = np.empty((nn, 10))            # accepted nodes: com, mass, quadrupole
     rs = np.empty(nn, np.int64)         # runs of particles to sum directly
     re = np.empty(nn, np.int64)
-    for gi in range(c, ng, n_chunks):
+    for gi in range(c, groups.size, n_chunks):
         gk = groups[gi]
-        gx = node[gk, 0]
-        gy = node[gk, 1]
-        gz = node[gk, 2]
-        rg = node[gk, 5]
-        hg2 = 2.0 * node[gk, 6]
-        # -- the walk: accepted nodes into lst, opened leaves into runs rs:re
-        nl = 0
-        nr = 0
-        k = 0
-        while k < nn:
-            dx = gx - node[k, 0]
-            dy = gy - node[k, 1]
-            dz = gz - node[k, 2]
-            d2 = dx * dx + dy * dy + dz * dz
-            lim = max(node[k, 4], hg2 + node[k, 5]) + rg
-            if d2 > lim * lim:
-                for col in range(4):
-                    lst[nl, col] = node[k, col]
-                if quadrupole:
-                    for col in range(6):
-                        lst[nl, 4 + col] = node[k, 8 + col]
-                nl += 1
-                k = skip[k]
-            elif skip[k] == k + 1:
-                if nr > 0 and re[nr - 1] == start[k]:
-                    re[nr - 1] = end[k]          # adjacent leaf: extend the run
-                else:
-                    rs[nr] = start[k]
-                    re[nr] = end[k]
-                    nr += 1
-                k += 1
-            else:
-                k += 1
-        # -- the sums for each particle of the group
+        nl, nr = _walk_group(gk, node, skip, start, end, quadrupole, lst, rs, re)
         for s in range(start[gk], end[gk]):
-            xi = xs[s]
-            yi = ys[s]
-            zi = zs[s]
-            hi = hs[s]
-            h4i = h4s[s]
-            ax = 0.0
-            ay = 0.0
-            az = 0.0
-            ph = 0.0
             if quadrupole:
-                for q in range(nl):
-                    dx = xi - lst[q, 0]
-                    dy = yi - lst[q, 1]
-                    dz = zi - lst[q, 2]
-                    inv_r2 = 1.0 / (dx * dx + dy * dy + dz * dz)
-                    inv_r = math.sqrt(inv_r2)
-                    mr = lst[q, 3] * inv_r
-                    qx = lst[q, 4] * dx + lst[q, 7] * dy + lst[q, 8] * dz
-                    qy = lst[q, 7] * dx + lst[q, 5] * dy + lst[q, 9] * dz
-                    qz = lst[q, 8] * dx + lst[q, 9] * dy + lst[q, 6] * dz
-                    inv_r5 = inv_r * inv_r2 * inv_r2
-                    rqr = (dx * qx + dy * qy + dz * qz) * inv_r5
-                    f = (mr + 2.5 * rqr) * inv_r2
-                    ax += qx * inv_r5 - f * dx
-                    ay += qy * inv_r5 - f * dy
-                    az += qz * inv_r5 - f * dz
-                    ph -= mr + 0.5 * rqr
+                ax, ay, az, ph = _add_quadrupoles(xs[s], ys[s], zs[s], lst, nl, 0.0, 0.0, 0.0, 0.0)
             else:
-                for q in range(nl):
-                    dx = xi - lst[q, 0]
-                    dy = yi - lst[q, 1]
-                    dz = zi - lst[q, 2]
-                    inv_r = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
-                    mr = lst[q, 3] * inv_r
-                    f = mr * inv_r * inv_r
-                    ax -= f * dx
-                    ay -= f * dy
-                    az -= f * dz
-                    ph -= mr
-            for q in range(nr):
-                for t in range(rs[q], re[q]):
-                    dx = xi - xs[t]
-                    dy = yi - ys[t]
-                    dz = zi - zs[t]
-                    r2 = dx * dx + dy * dy + dz * dz
-                    if r2 >= h4i and r2 >= h4s[t]:
-                        inv_r = 1.0 / math.sqrt(r2)
-                        mr = ms[t] * inv_r
-                        f = mr * inv_r * inv_r
-                        ax -= f * dx
-                        ay -= f * dy
-                        az -= f * dz
-                        ph -= mr
-                    elif t != s:
-                        g, p = _softened_pair(r2, hi, hs[t])
-                        f = ms[t] * g
-                        ax -= f * dx
-                        ay -= f * dy
-                        az -= f * dz
-                        ph += ms[t] * p
+                ax, ay, az, ph = _add_monopoles(xs[s], ys[s], zs[s], lst, nl, 0.0, 0.0, 0.0, 0.0)
+            ax, ay, az, ph = _add_direct(s, xs, ys, zs, ms, hs, h4s, rs, re, nr, ax, ay, az, ph)
             i = order[s]
             acc[i, 0] = ax
             acc[i, 1] = ay
@@ -598,9 +660,12 @@ def _walk_chunk(c, xs, ys, zs, ms, hs, h4s, order, start, end, skip, node, group
 
 def _walk(xs, ys, zs, ms, hs, h4s, order, start, end, skip, node, groups, n_chunks,
           quadrupole, want_phi, acc, phi):
-    """Group walk in parallel over chunks of groups (chunk c: groups c, c + n_chunks, ...,
-    spread over the tree for balance). Each particle's sum is done by one call in a
-    fixed order, so the result does not depend on the threads."""
+    """Group walk in parallel over chunks of groups.
+
+    Chunk c holds the groups c, c + n_chunks, ..., spread over the tree for balance.
+    Each particle's sum is done by one call in a fixed order, so the result does not
+    depend on the threads.
+    """
     for c in prange(n_chunks):
         _walk_chunk(c, xs, ys, zs, ms, hs, h4s, order, start, end, skip, node, groups,
                     n_chunks, quadrupole, want_phi, acc, phi)
@@ -655,7 +720,8 @@ def _finish(acc3, phi, d, G, potential):
     return acc, (phi * G if potential else None)
 
 
-def brute_gravity(x, m, h, G=G_SI, potential=True, theta=None):
+def brute_gravity(x: ArrayLike, m: ArrayLike, h: ArrayLike, G: float = G_SI, potential: bool = True,
+                  theta: float | None = None) -> tuple[np.ndarray, np.ndarray | None]:
     """Softened self-gravity by direct summation over all pairs (O(N^2)).
 
     Same arguments and result as :func:`gravity`; ``theta`` is accepted for a
@@ -671,8 +737,9 @@ def brute_gravity(x, m, h, G=G_SI, potential=True, theta=None):
     return _finish(acc, phi, d, G, potential)
 
 
-def tree_gravity(x, m, h, G=G_SI, potential=True, theta=0.5, leaf_size=_LEAF_SIZE,
-                 group_size=_GROUP_SIZE, quadrupole=False):
+def tree_gravity(x: ArrayLike, m: ArrayLike, h: ArrayLike, G: float = G_SI, potential: bool = True,
+                 theta: float = 0.5, leaf_size: int = _LEAF_SIZE, group_size: int = _GROUP_SIZE,
+                 quadrupole: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
     r"""Softened self-gravity with a Barnes–Hut tree (O(N log N)).
 
     **Opening criterion.** A node of cube side :math:`s`, centre of mass
@@ -723,10 +790,7 @@ def tree_gravity(x, m, h, G=G_SI, potential=True, theta=0.5, leaf_size=_LEAF_SIZ
         As for :func:`gravity`.
     """
     theta = _check_theta(theta)
-    leaf_size = int(leaf_size)
-    group_size = int(group_size)
-    if leaf_size < 1 or group_size < 1:
-        raise ValueError(f"leaf_size and group_size must be >= 1, got {leaf_size!r}, {group_size!r}")
+    leaf_size, group_size = _check_tree_sizes(leaf_size, group_size)
     x, m, h, G, (px, py, pz) = _prepare(x, m, h, G)
     n, d = x.shape
     acc = np.zeros((n, 3))
@@ -735,16 +799,7 @@ def tree_gravity(x, m, h, G=G_SI, potential=True, theta=0.5, leaf_size=_LEAF_SIZ
         return _finish(acc, phi, d, G, potential)
     order, start, end, side, skip = _build_tree(px, py, pz, leaf_size, _MAX_DEPTH)
     xs, ys, zs, ms, hs = px[order], py[order], pz[order], m[order], h[order]
-    mass, com, hmax, bmax, quad = _node_moments(xs, ys, zs, ms, hs, start, end)
-    node = np.empty((side.size, 14))
-    node[:, 0:3] = com
-    node[:, 3] = mass
-    with np.errstate(divide="ignore"):
-        node[:, 4] = np.maximum(side / theta if theta > 0 else np.inf, 2.0 * hmax + bmax)
-    node[:, 5] = bmax
-    node[:, 6] = hmax
-    node[:, 7] = side
-    node[:, 8:14] = quad
+    node = _node_table(xs, ys, zs, ms, hs, start, end, side, theta)
     groups = _groups(start, end, skip, group_size)
     n_chunks = min(groups.size, 256)
     # rough work estimate for the serial/parallel choice (measured: ~3000
@@ -756,6 +811,33 @@ def tree_gravity(x, m, h, G=G_SI, potential=True, theta=0.5, leaf_size=_LEAF_SIZ
     return _finish(acc, phi, d, G, potential)
 
 
+def _check_tree_sizes(leaf_size, group_size):
+    leaf_size = int(leaf_size)
+    group_size = int(group_size)
+    if leaf_size < 1 or group_size < 1:
+        raise ValueError(f"leaf_size and group_size must be >= 1, got {leaf_size!r}, {group_size!r}")
+    return leaf_size, group_size
+
+
+def _node_table(xs, ys, zs, ms, hs, start, end, side, theta):
+    """One row per node for the walk.
+
+    Columns: centre of mass (3), mass, opening distance max(side/theta, 2 h_max + b_max),
+    b_max, h_max, side, quadrupole (6).
+    """
+    mass, com, hmax, bmax, quad = _node_moments(xs, ys, zs, ms, hs, start, end)
+    node = np.empty((side.size, 14))
+    node[:, 0:3] = com
+    node[:, 3] = mass
+    with np.errstate(divide="ignore"):
+        node[:, 4] = np.maximum(side / theta if theta > 0 else np.inf, 2.0 * hmax + bmax)
+    node[:, 5] = bmax
+    node[:, 6] = hmax
+    node[:, 7] = side
+    node[:, 8:14] = quad
+    return node
+
+
 #: The interchangeable methods of :func:`gravity`; each is called as
 #: ``fn(x, m, h, G=G, potential=potential, theta=theta)``.
 GRAVITY_METHODS = {
@@ -764,7 +846,8 @@ GRAVITY_METHODS = {
 }
 
 
-def gravity(x, m, h, G=G_SI, method="brute", theta=0.5, potential=True):
+def gravity(x: ArrayLike, m: ArrayLike, h: ArrayLike, G: float = G_SI, method: str = "brute",
+            theta: float = 0.5, potential: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
     r"""Softened gravitational acceleration and potential of every particle, Eqn. (12).
 
     Parameters
@@ -807,7 +890,7 @@ def gravity(x, m, h, G=G_SI, method="brute", theta=0.5, potential=True):
     return fn(x, m, h, G=G, potential=potential, theta=theta)
 
 
-def potential_energy(m, phi):
+def potential_energy(m: ArrayLike, phi: np.ndarray) -> float:
     r"""Total potential energy :math:`E_\mathrm{pot} = \tfrac12\sum_i m_i \Phi_i` (J)."""
     return 0.5 * float(np.dot(np.asarray(m, dtype=np.float64) * np.ones_like(phi), phi))
 
@@ -831,7 +914,8 @@ def _phi_np(r, h):
     return np.where(R < 1, inner, np.where(R < 2, outer, newton))
 
 
-def gravity_numpy(x, m, h, G=G_SI, potential=True, block=1024):
+def gravity_numpy(x: ArrayLike, m: ArrayLike, h: ArrayLike, G: float = G_SI, potential: bool = True,
+                  block: int = 1024) -> tuple[np.ndarray, np.ndarray | None]:
     """numpy-broadcasting twin of :func:`gravity` (all pairs, rows in blocks).
 
     Written from the formulas independently of the compiled code; O(N^2)
