@@ -151,7 +151,8 @@ def test_bad_arguments_are_refused():
         k.W(0.1, 1.0, 4)
     with pytest.raises(ValueError, match="smoothing length h must be positive"):
         k.W(0.1, 0.0)
-    with pytest.raises(ValueError, match="unknown kernel 'cubik'; known kernels: cubic, quintic, wendland_c2"):
+    with pytest.raises(ValueError,
+                       match="unknown kernel 'cubik'; known kernels: cubic, quintic, wendland_c2"):
         get_kernel("cubik")
 
 

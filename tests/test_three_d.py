@@ -51,7 +51,9 @@ def test_variable_h_solves_eqn10_self_consistently(kernel):
     # independent check for a few particles: full numpy sum and a bracketing root finder
     for i in (0, 17, 999):
         r = np.linalg.norm(x - x[i], axis=1)
-        f = lambda hh: kern.W_numpy(r, hh, 3) @ m - m[i] * (eta / hh) ** 3
+
+        def f(hh, r=r, i=i):
+            return kern.W_numpy(r, hh, 3) @ m - m[i] * (eta / hh) ** 3
         h_ref = brentq(f, 0.01, 5.0, xtol=1e-12)
         assert h[i] == pytest.approx(h_ref, rel=1e-6)
 
@@ -113,7 +115,8 @@ def test_parallel_effects_do_not_depend_on_the_thread_count(uniform_h):
     finally:
         numba.set_num_threads(saved)
     # the serial twins of the parallel kernels (used below PARALLEL_MIN_N)
-    swaps = [(density, "_density_parallel", "_density_serial"), (pressure, "_pressure_parallel", "_pressure_serial"),
+    swaps = [(density, "_density_parallel", "_density_serial"),
+             (pressure, "_pressure_parallel", "_pressure_serial"),
              (viscosity, "_monaghan_parallel", "_monaghan_serial")]
     kept = [getattr(mod, par) for mod, par, _ in swaps]
     try:
@@ -121,7 +124,7 @@ def test_parallel_effects_do_not_depend_on_the_thread_count(uniform_h):
             setattr(mod, par, getattr(mod, ser))
         serial = _effects(x, v, m, h, e, nbrs, kern, 3)
     finally:
-        for (mod, par, _), fn in zip(swaps, kept):
+        for (mod, par, _), fn in zip(swaps, kept, strict=True):
             setattr(mod, par, fn)
     # lists with int64 indices (a user's own, or from before the lists were int32): same bits
     assert nbrs.idx.dtype == np.int32

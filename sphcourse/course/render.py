@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from sphcourse.solver._jit import jit
-from sphcourse.solver.kernels import _shape, get_kernel
+from sphcourse.solver.kernels import _shape, compiled_id, get_kernel
 
 __all__ = ["Image", "projected_kernel", "column_density", "slice_density",
            "column_density_numpy", "slice_density_numpy", "plot_image", "render_pair",
@@ -212,7 +212,7 @@ def _project(xa, xb, m, h, support, qt, Ft, x0, y0, dx, dy, nx, ny, exact_mass, 
 
 
 @jit
-def _slice(xa, xb, xc, m, h, kid, sigma, support, z0, x0, y0, dx, dy, nx, ny, out):
+def _slice(xa, xb, xc, m, h, kernel_id, sigma, support, z0, x0, y0, dx, dy, nx, ny, out):
     n = xa.shape[0]
     for j in range(n):
         hj = h[j]
@@ -232,7 +232,7 @@ def _slice(xa, xb, xc, m, h, kid, sigma, support, z0, x0, y0, dx, dy, nx, ny, ou
                 xa_ = x0 + (i + 0.5) * dx - xa[j]
                 q = np.sqrt(xa_ * xa_ + yb * yb + dz * dz) * inv_h
                 if q < support:
-                    out[k, i] += scale * _shape(kid, 3, q)
+                    out[k, i] += scale * _shape(kernel_id, 3, q)
 
 
 def column_density(x, m, h, kernel="cubic", axis="z", extent=None, resolution=256,
@@ -269,6 +269,7 @@ def column_density(x, m, h, kernel="cubic", axis="z", extent=None, resolution=25
     """
     x, m, h = _checked(x, m, h)
     k = get_kernel(kernel)
+    compiled_id(k)                      # the table is looked up by name: only a registered kernel
     a, b, _, names = _plane(x, axis)
     extent, nx, ny = _grid(x, h, k.support, a, b, extent, resolution)
     qt, Ft = _table(k.name)
@@ -300,13 +301,14 @@ def slice_density(x, m, h, kernel="cubic", axis="z", at=0.0, extent=None, resolu
     """
     x, m, h = _checked(x, m, h)
     k = get_kernel(kernel)
+    kernel_id = compiled_id(k)
     a, b, c, names = _plane(x, axis)
     extent, nx, ny = _grid(x, h, k.support, a, b, extent, resolution)
     out = np.zeros((ny, nx))
     dx = (extent[1] - extent[0]) / nx
     dy = (extent[3] - extent[2]) / ny
     _slice(np.ascontiguousarray(x[:, a]), np.ascontiguousarray(x[:, b]), np.ascontiguousarray(x[:, c]),
-           m, h, k.kid, float(k.norm(3)), float(k.support), float(at), extent[0], extent[2], dx, dy,
+           m, h, kernel_id, float(k.norm(3)), float(k.support), float(at), extent[0], extent[2], dx, dy,
            nx, ny, out)
     return Image(out, extent, names, "density", "kg m^-3")
 

@@ -25,10 +25,11 @@ Each function has a compiled implementation over the neighbour pairs and a
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from sphcourse.solver._jit import jit
-from sphcourse.solver.kernels import _dist2, _dshape, _shape, get_kernel
-from sphcourse.solver.neighbours import as_positions, find_pairs
+from sphcourse.solver.kernels import Kernel, _dist2, _dshape, _shape, compiled_id, get_kernel
+from sphcourse.solver.neighbours import Pairs, as_positions, find_pairs
 
 __all__ = ["density", "interpolate", "gradient",
            "density_numpy", "interpolate_numpy", "gradient_numpy"]
@@ -51,23 +52,23 @@ def _per_particle(name, a, n):
 
 
 @jit
-def _sum_w(x, pi, pj, weight, f, h, kid, sigma, out):
+def _sum_w(x, pi, pj, weight, f, h, kernel_id, sigma, out):
     """out_i = sum_j weight_j f_j W_ij over the pairs and the self term."""
     n, d = x.shape
-    w0 = sigma / h**d * _shape(kid, d, 0.0)
+    w0 = sigma / h**d * _shape(kernel_id, d, 0.0)
     for i in range(n):
         out[i] = weight[i] * f[i] * w0
     for k in range(pi.size):
         i = pi[k]
         j = pj[k]
         acc = _dist2(x, i, j)
-        w = sigma / h**d * _shape(kid, d, np.sqrt(acc) / h)
+        w = sigma / h**d * _shape(kernel_id, d, np.sqrt(acc) / h)
         out[i] += weight[j] * f[j] * w
         out[j] += weight[i] * f[i] * w
 
 
 @jit
-def _sum_gradw(x, pi, pj, weight, f, h, kid, sigma, difference, out):
+def _sum_gradw(x, pi, pj, weight, f, h, kernel_id, sigma, difference, out):
     """out_i = sum_j weight_j (f_j [- f_i]) grad_i W_ij over the pairs."""
     n, d = x.shape
     out[:, :] = 0.0
@@ -78,7 +79,7 @@ def _sum_gradw(x, pi, pj, weight, f, h, kid, sigma, difference, out):
         r = np.sqrt(acc)
         if r == 0.0:
             continue
-        fac = sigma / h ** (d + 1) * _dshape(kid, d, r / h) / r
+        fac = sigma / h ** (d + 1) * _dshape(kernel_id, d, r / h) / r
         if difference:
             fi = weight[j] * (f[j] - f[i]) * fac   # term of particle i
             fj = weight[i] * (f[i] - f[j]) * fac   # term of particle j (grad_j W = -grad_i W)
@@ -91,7 +92,8 @@ def _sum_gradw(x, pi, pj, weight, f, h, kid, sigma, difference, out):
             out[j, c] -= fj * dc
 
 
-def density(x, m, h, kernel="cubic", pairs=None, search="cell"):
+def density(x: ArrayLike, m: ArrayLike, h: float, kernel: str | Kernel = "cubic", pairs: Pairs | None = None,
+            search: str = "cell") -> np.ndarray:
     r"""Density by summation, :math:`\rho_i = \sum_j m_j W_{ij}` (manual Eqn. 2, first line).
 
     Parameters
@@ -121,15 +123,18 @@ def density(x, m, h, kernel="cubic", pairs=None, search="cell"):
 
 
 def _smooth(x, weight, f, h, kern, pairs, search):
+    kernel_id = compiled_id(kern)
     n, d = x.shape
     if pairs is None:
         pairs = find_pairs(x, kern.support * h, search)
     out = np.empty(n)
-    _sum_w(x, pairs.i, pairs.j, weight, f, h, kern.kid, kern.norm(d), out)
+    _sum_w(x, pairs.i, pairs.j, weight, f, h, kernel_id, kern.norm(d), out)
     return out
 
 
-def interpolate(x, m, rho, f, h, kernel="cubic", pairs=None, search="cell"):
+def interpolate(x: ArrayLike, m: ArrayLike, rho: ArrayLike, f: ArrayLike, h: float,
+                kernel: str | Kernel = "cubic", pairs: Pairs | None = None,
+                search: str = "cell") -> np.ndarray:
     r"""Particle approximation of a field, :math:`f_i \approx \sum_j (m_j/\rho_j) f_j W_{ij}`.
 
     Parameters
@@ -156,7 +161,9 @@ def interpolate(x, m, rho, f, h, kernel="cubic", pairs=None, search="cell"):
     return _smooth(x, weight, _per_particle("f", f, n), h, kern, pairs, search)
 
 
-def gradient(x, m, rho, f, h, kernel="cubic", form="difference", pairs=None, search="cell"):
+def gradient(x: ArrayLike, m: ArrayLike, rho: ArrayLike, f: ArrayLike, h: float,
+             kernel: str | Kernel = "cubic", form: str = "difference", pairs: Pairs | None = None,
+             search: str = "cell") -> np.ndarray:
     r"""Particle approximation of a gradient.
 
     ``form="standard"``: :math:`\nabla f_i \approx \sum_j (m_j/\rho_j) f_j \nabla_i W_{ij}`;
@@ -171,13 +178,14 @@ def gradient(x, m, rho, f, h, kernel="cubic", form="difference", pairs=None, sea
     if form not in ("standard", "difference"):
         raise ValueError(f"form must be 'standard' or 'difference', got {form!r}")
     x, kern, h = _setup(x, h, kernel)
+    kernel_id = compiled_id(kern)
     n, d = x.shape
     f = _per_particle("f", f, n)
     weight = _per_particle("m", m, n) / _per_particle("rho", rho, n)
     if pairs is None:
         pairs = find_pairs(x, kern.support * h, search)
     out = np.empty((n, d))
-    _sum_gradw(x, pairs.i, pairs.j, weight, f, h, kern.kid, kern.norm(d),
+    _sum_gradw(x, pairs.i, pairs.j, weight, f, h, kernel_id, kern.norm(d),
                form == "difference", out)
     return out
 

@@ -19,6 +19,30 @@ Kernels live in the registry :data:`KERNELS` (look them up with
 kernel has a compiled (numba) implementation, used by the library, and a
 plain numpy twin (:meth:`Kernel.W_numpy`, :meth:`Kernel.dWdr_numpy`) written
 independently from the formulas, which the tests compare against.
+
+The compiled dispatch is closed
+-------------------------------
+numba cannot call a Python object, so the compiled code picks a kernel by its integer
+:attr:`Kernel.kernel_id`, in the branches of :func:`_shape`, :func:`_dshape` and
+:func:`_for_kernel` (which compiles a pair loop's vectorised terms once per kernel).
+Only the ids in :data:`COMPILED_IDS` have a branch, and a kernel can be added only
+where those branches know it:
+
+* :func:`register_kernel` refuses a kernel whose id has no compiled branch, or whose id
+  another registered kernel already has;
+* every public function that runs compiled code on a kernel (:meth:`Kernel.W`,
+  :meth:`Kernel.dWdr`, :mod:`~sphcourse.solver.approx`, the density, pressure and
+  viscosity effects, :mod:`sphcourse.course.render`) first calls :func:`compiled_id`,
+  which raises ``ValueError`` unless the kernel is the registered kernel of its id;
+* inside compiled code an unknown id computes NaN, never another kernel: the engine's
+  state check stops a run on the first NaN. (A ``raise`` would put an exit into the
+  vectorised pair loops, and exceptions raised in numba's parallel regions are not
+  reliably propagated; NaN costs nothing where the id is a compile-time constant.)
+
+To add a kernel: give it a new id below, add its branch to :func:`_shape`,
+:func:`_dshape` and :func:`_for_kernel` (with a ``_with_<name>`` wrapper) and the id to
+:data:`COMPILED_IDS`, write its numpy twin and call :func:`register_kernel`.
+``tests/test_kernel_registry.py`` then runs it through the tests of the built-in ones.
 """
 from __future__ import annotations
 
@@ -26,28 +50,34 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from sphcourse.solver._jit import jit
 
-__all__ = ["Kernel", "KERNELS", "get_kernel", "register_kernel", "smoothing_length"]
+__all__ = ["Kernel", "KERNELS", "COMPILED_IDS", "compiled_id", "get_kernel", "register_kernel",
+           "smoothing_length"]
 
 # Integer ids used inside compiled code (numba cannot dispatch on objects).
 CUBIC = 0
 WENDLAND_C2 = 1
 QUINTIC = 2
+#: the kernel ids that have a branch in :func:`_shape`, :func:`_dshape` and :func:`_for_kernel`
+COMPILED_IDS = (CUBIC, WENDLAND_C2, QUINTIC)
+#: an id that no kernel has: the compiled code computes NaN for it (as for any id not compiled)
+NO_KERNEL = -1
 
 
 @jit(inline="always")
-def _shape(kid, dim, q):
-    """Dimensionless kernel shape f(q) of kernel ``kid`` (compiled)."""
-    if kid == CUBIC:
+def _shape(kernel_id, dim, q):
+    """Dimensionless kernel shape f(q) of kernel ``kernel_id`` (compiled); NaN for an unknown id."""
+    if kernel_id == CUBIC:
         if q < 1.0:
             return 1.0 - 1.5 * q * q + 0.75 * q * q * q
         if q < 2.0:
             t = 2.0 - q
             return 0.25 * t * t * t
         return 0.0
-    if kid == WENDLAND_C2:
+    if kernel_id == WENDLAND_C2:
         if q >= 2.0:
             return 0.0
         u = 0.5 * q
@@ -55,31 +85,32 @@ def _shape(kid, dim, q):
         if dim == 1:
             return t * t * t * (1.0 + 3.0 * u)
         return t * t * t * t * (1.0 + 4.0 * u)
-    # QUINTIC
-    if q >= 3.0:
-        return 0.0
-    t3 = 3.0 - q
-    s = t3 * t3 * t3 * t3 * t3
-    if q < 2.0:
-        t2 = 2.0 - q
-        s -= 6.0 * t2 * t2 * t2 * t2 * t2
-    if q < 1.0:
-        t1 = 1.0 - q
-        s += 15.0 * t1 * t1 * t1 * t1 * t1
-    return s
+    if kernel_id == QUINTIC:
+        if q >= 3.0:
+            return 0.0
+        t3 = 3.0 - q
+        s = t3 * t3 * t3 * t3 * t3
+        if q < 2.0:
+            t2 = 2.0 - q
+            s -= 6.0 * t2 * t2 * t2 * t2 * t2
+        if q < 1.0:
+            t1 = 1.0 - q
+            s += 15.0 * t1 * t1 * t1 * t1 * t1
+        return s
+    return np.nan                       # no compiled branch: never another kernel's value
 
 
 @jit(inline="always")
-def _dshape(kid, dim, q):
-    """Derivative df/dq of the kernel shape (compiled)."""
-    if kid == CUBIC:
+def _dshape(kernel_id, dim, q):
+    """Derivative df/dq of the kernel shape (compiled); NaN for an unknown id."""
+    if kernel_id == CUBIC:
         if q < 1.0:
             return -3.0 * q + 2.25 * q * q
         if q < 2.0:
             t = 2.0 - q
             return -0.75 * t * t
         return 0.0
-    if kid == WENDLAND_C2:
+    if kernel_id == WENDLAND_C2:
         if q >= 2.0:
             return 0.0
         u = 0.5 * q
@@ -87,17 +118,50 @@ def _dshape(kid, dim, q):
         if dim == 1:
             return -6.0 * u * t * t
         return -10.0 * u * t * t * t
-    if q >= 3.0:
-        return 0.0
-    t3 = 3.0 - q
-    s = -5.0 * t3 * t3 * t3 * t3
-    if q < 2.0:
-        t2 = 2.0 - q
-        s += 30.0 * t2 * t2 * t2 * t2
-    if q < 1.0:
-        t1 = 1.0 - q
-        s -= 75.0 * t1 * t1 * t1 * t1
-    return s
+    if kernel_id == QUINTIC:
+        if q >= 3.0:
+            return 0.0
+        t3 = 3.0 - q
+        s = -5.0 * t3 * t3 * t3 * t3
+        if q < 2.0:
+            t2 = 2.0 - q
+            s += 30.0 * t2 * t2 * t2 * t2
+        if q < 1.0:
+            t1 = 1.0 - q
+            s -= 75.0 * t1 * t1 * t1 * t1
+        return s
+    return np.nan
+
+
+@jit(inline="always")
+def _for_kernel(kernel_id, terms, args):
+    """``terms(kernel_id, args)`` with ``kernel_id`` as a compile-time constant (compiled).
+
+    The pair loops gather their neighbours' data into contiguous arrays, then evaluate the
+    pair terms over them in a loop that vectorises only where the kernel is a constant.
+    ``terms`` is a :func:`~sphcourse.solver._jit.jit` function that starts with
+    ``numba.literally(kernel_id)``: numba compiles it once per kernel id, and the serial
+    and the parallel loop share those copies (compiling the variants inlined into every
+    loop took several times as long). An id without a compiled branch runs it with
+    :data:`NO_KERNEL`, for which :func:`_shape` and :func:`_dshape` are NaN.
+
+    Parameters
+    ----------
+    kernel_id : int
+        The kernel's id (:attr:`Kernel.kernel_id`).
+    terms : numba dispatcher
+        ``terms(kernel_id, args)``, writing its results into arrays in ``args``.
+    args : tuple
+        The remaining arguments of ``terms``.
+    """
+    if kernel_id == CUBIC:
+        terms(CUBIC, args)
+    elif kernel_id == WENDLAND_C2:
+        terms(WENDLAND_C2, args)
+    elif kernel_id == QUINTIC:
+        terms(QUINTIC, args)
+    else:
+        terms(NO_KERNEL, args)
 
 
 @jit(inline="always")
@@ -184,17 +248,17 @@ def _lane_dot(a, b, n):
 
 
 @jit
-def _w_array(kid, dim, sigma, r, h, out):
+def _w_array(kernel_id, dim, sigma, r, h, out):
     for k in range(r.size):
         hk = h[k]
-        out[k] = sigma / hk**dim * _shape(kid, dim, r[k] / hk)
+        out[k] = sigma / hk**dim * _shape(kernel_id, dim, r[k] / hk)
 
 
 @jit
-def _dwdr_array(kid, dim, sigma, r, h, out):
+def _dwdr_array(kernel_id, dim, sigma, r, h, out):
     for k in range(r.size):
         hk = h[k]
-        out[k] = sigma / hk ** (dim + 1) * _dshape(kid, dim, r[k] / hk)
+        out[k] = sigma / hk ** (dim + 1) * _dshape(kernel_id, dim, r[k] / hk)
 
 
 def _prepare(r, h):
@@ -220,8 +284,9 @@ class Kernel:
     ----------
     name : str
         Registry name.
-    kid : int
-        Integer id used by the compiled code.
+    kernel_id : int
+        Integer id that selects the kernel's branch in the compiled code; one of
+        :data:`COMPILED_IDS` (see the module docstring: the dispatch is closed).
     support : float
         Radius of the compact support in units of h (W = 0 for r >= support*h).
     sigma : dict
@@ -234,7 +299,7 @@ class Kernel:
     """
 
     name: str
-    kid: int
+    kernel_id: int
     support: float
     sigma: dict
     numpy_shape: object = field(repr=False)
@@ -249,7 +314,7 @@ class Kernel:
         """Support radius ``support * h`` (the neighbour-search radius)."""
         return self.support * np.asarray(h, dtype=np.float64)
 
-    def W(self, r, h, dim=1):
+    def W(self, r: ArrayLike, h: ArrayLike, dim: int = 1) -> np.ndarray:
         r"""Kernel value :math:`W(r, h) = \sigma_d h^{-d} f(r/h)`.
 
         Parameters
@@ -265,25 +330,32 @@ class Kernel:
         -------
         numpy.ndarray
             W with the broadcast shape of ``r`` and ``h``, in units of 1/length^dim.
+
+        Raises
+        ------
+        ValueError
+            If the kernel is not the registered kernel of its id (:func:`compiled_id`).
         """
+        kernel_id = compiled_id(self)
         dim = _check_dim(dim)
         rr, hh, shape = _prepare(r, h)
         out = np.empty_like(rr)
-        _w_array(self.kid, dim, self.sigma[dim], rr, hh, out)
+        _w_array(kernel_id, dim, self.sigma[dim], rr, hh, out)
         return out.reshape(shape)
 
-    def dWdr(self, r, h, dim=1):
+    def dWdr(self, r: ArrayLike, h: ArrayLike, dim: int = 1) -> np.ndarray:
         r"""Radial derivative :math:`\partial W/\partial r = \sigma_d h^{-d-1} f'(r/h)`.
 
         Same arguments as :meth:`W`; the result is <= 0 for the kernels here.
         """
+        kernel_id = compiled_id(self)
         dim = _check_dim(dim)
         rr, hh, shape = _prepare(r, h)
         out = np.empty_like(rr)
-        _dwdr_array(self.kid, dim, self.sigma[dim], rr, hh, out)
+        _dwdr_array(kernel_id, dim, self.sigma[dim], rr, hh, out)
         return out.reshape(shape)
 
-    def gradW(self, dx, h):
+    def gradW(self, dx: ArrayLike, h: ArrayLike) -> np.ndarray:
         r"""Gradient :math:`\nabla_i W_{ij} = (\partial W/\partial r)\,\mathbf{x}_{ij}/r_{ij}`.
 
         Parameters
@@ -308,14 +380,14 @@ class Kernel:
 
     # --- naive twins ------------------------------------------------------
     def W_numpy(self, r, h, dim=1):
-        """numpy twin of :meth:`W` (piecewise formulas with ``np.where``)."""
+        """The numpy twin of :meth:`W` (piecewise formulas with ``np.where``)."""
         dim = _check_dim(dim)
         r = np.asarray(r, dtype=np.float64)
         h = np.asarray(h, dtype=np.float64)
         return self.sigma[dim] / h**dim * self.numpy_shape(r / h, dim)
 
     def dWdr_numpy(self, r, h, dim=1):
-        """numpy twin of :meth:`dWdr`."""
+        """The numpy twin of :meth:`dWdr`."""
         dim = _check_dim(dim)
         r = np.asarray(r, dtype=np.float64)
         h = np.asarray(h, dtype=np.float64)
@@ -357,13 +429,89 @@ def _quintic_np_d(q, dim):
 
 KERNELS: dict[str, Kernel] = {}
 
+_HOW_TO_ADD = ("to add a kernel, give it a new id in sphcourse/solver/kernels.py, add its branch to "
+               "_shape, _dshape and _for_kernel and the id to COMPILED_IDS (see the module docstring)")
+
+
+def _owner_of(kernel_id):
+    """The registered kernel with id ``kernel_id``, or None."""
+    for kern in KERNELS.values():
+        if kern.kernel_id == kernel_id:
+            return kern
+    return None
+
 
 def register_kernel(kernel: Kernel) -> Kernel:
-    """Add a kernel to :data:`KERNELS` (the tests then check it automatically)."""
+    """Add a kernel to :data:`KERNELS`; ``tests/test_kernel_registry.py`` then tests it.
+
+    The compiled dispatch is closed (module docstring): a kernel can be registered only
+    under an id that has a compiled branch (:data:`COMPILED_IDS`) and that no registered
+    kernel has, so that the compiled code computes this kernel and no other.
+
+    Parameters
+    ----------
+    kernel : Kernel
+        The kernel, with its numpy twins and normalisation for d = 1, 2, 3.
+
+    Returns
+    -------
+    Kernel
+        ``kernel`` itself.
+
+    Raises
+    ------
+    ValueError
+        If the name or the id is taken, or the id has no compiled branch (the message says
+        how to add one), or the support or a normalisation constant is not positive.
+    """
+    if not isinstance(kernel, Kernel):
+        raise TypeError(f"register_kernel needs a Kernel, got {type(kernel).__name__}")
     if kernel.name in KERNELS:
         raise ValueError(f"a kernel named {kernel.name!r} is already registered")
+    if kernel.kernel_id not in COMPILED_IDS:
+        raise ValueError(f"kernel {kernel.name!r}: kernel_id {kernel.kernel_id!r} has no compiled branch "
+                         f"(compiled ids: {COMPILED_IDS}); {_HOW_TO_ADD}")
+    owner = _owner_of(kernel.kernel_id)
+    if owner is not None:
+        raise ValueError(f"kernel {kernel.name!r}: kernel_id {kernel.kernel_id} is already taken by "
+                         f"{owner.name!r}, whose numbers the compiled code computes; {_HOW_TO_ADD}")
+    if not kernel.support > 0 or sorted(kernel.sigma) != [1, 2, 3] or \
+            not all(kernel.sigma[d] > 0 for d in (1, 2, 3)):
+        raise ValueError(f"kernel {kernel.name!r}: needs support > 0 and sigma > 0 for d = 1, 2, 3")
     KERNELS[kernel.name] = kernel
     return kernel
+
+
+def compiled_id(kernel: Kernel | str) -> int:
+    """The id under which the compiled code computes ``kernel``, checked (closed dispatch).
+
+    Every public function that hands a kernel to compiled code calls this first.
+
+    Parameters
+    ----------
+    kernel : Kernel or str
+        A kernel or its registry name.
+
+    Returns
+    -------
+    int
+        ``kernel.kernel_id``, one of :data:`COMPILED_IDS`.
+
+    Raises
+    ------
+    ValueError
+        If ``kernel`` is not the registered kernel of its id: an unknown id, or a kernel
+        that was never registered (the compiled code would compute another kernel).
+    """
+    kern = get_kernel(kernel)
+    owner = _owner_of(kern.kernel_id) if kern.kernel_id in COMPILED_IDS else None
+    if owner is None or (owner is not kern and owner != kern):
+        what = (f"kernel_id {kern.kernel_id!r} has no compiled branch" if kern.kernel_id not in COMPILED_IDS
+                else f"it is not the registered kernel of kernel_id {kern.kernel_id}"
+                + (f" ({owner.name!r})" if owner is not None else ""))
+        raise ValueError(f"kernel {kern.name!r} cannot run in compiled code: {what}; register it with "
+                         f"register_kernel ({_HOW_TO_ADD})")
+    return kern.kernel_id
 
 
 register_kernel(Kernel(

@@ -2,46 +2,44 @@ r"""Density by summation — the first line of the manual's Eqn. (2)."""
 from __future__ import annotations
 
 import numpy as np
+from numba import literally
 
 from sphcourse.solver._jit import jit, pick, prange, serial_and_parallel
-from sphcourse.solver.neighbours import chunk_rows
-from sphcourse.solver.kernels import (CUBIC, QUINTIC, WENDLAND_C2, _dist2, _dshape, _ipow, _lane_sum,
-                                      _pow_dim, _shape)
 from sphcourse.solver.effects.base import Effect, Param
-
+from sphcourse.solver.kernels import (
+    Kernel,
+    _dist2,
+    _dshape,
+    _for_kernel,
+    _ipow,
+    _lane_sum,
+    _pow_dim,
+    _shape,
+    compiled_id,
+)
+from sphcourse.solver.neighbours import Neighbours, chunk_rows
 
 #: particles per work item of the parallel pair loops (each item allocates its scratch once)
 CHUNK = 256
 
 
-@jit(inline="always")
-def _density_terms(K, d, nn, r2, hj, w, hi):
-    """w[k] <- m_j W_ij (without sigma) for kernel K, given r_ij^2, h_j and w[k] = m_j.
+@jit
+def _density_terms(kernel_id, args):
+    """w[k] <- m_j W_ij (without sigma), given r_ij^2, h_j and w[k] = m_j (Eqns. 2 and 7).
 
-    (For h_j = h_i, 2 / (h_i + h_j) is exactly 1 / h_i: one formula serves both.)
+    ``args`` is ``(d, nn, r2, hj, w, hi)``. Called through
+    :func:`~sphcourse.solver.kernels._for_kernel`: compiled once per kernel, with
+    ``kernel_id`` a constant, so that the loop vectorises. (For h_j = h_i,
+    2 / (h_i + h_j) is exactly 1 / h_i: one formula serves both.)
     """
+    literally(kernel_id)
+    d, nn, r2, hj, w, hi = args
     for k in range(nn):
         inv_h = 2.0 / (hi + hj[k])                          # 1 / h_ij (Eqn. 7)
-        w[k] = w[k] * _pow_dim(inv_h, d) * _shape(K, d, np.sqrt(r2[k]) * inv_h)
-
-# one compiled function per kernel, shared by the serial and the parallel loop (compiling
-# the three inlined variants into every loop took several times as long)
-@jit
-def _density_terms_cubic(d, nn, r2, hj, w, hi):
-    _density_terms(CUBIC, d, nn, r2, hj, w, hi)
+        w[k] = w[k] * _pow_dim(inv_h, d) * _shape(kernel_id, d, np.sqrt(r2[k]) * inv_h)
 
 
-@jit
-def _density_terms_wendland_c2(d, nn, r2, hj, w, hi):
-    _density_terms(WENDLAND_C2, d, nn, r2, hj, w, hi)
-
-
-@jit
-def _density_terms_quintic(d, nn, r2, hj, w, hi):
-    _density_terms(QUINTIC, d, nn, r2, hj, w, hi)
-
-
-def _density_sum(x, m, h, off, idx, kid, sigma, rho):
+def _density_sum(x, m, h, off, idx, kernel_id, sigma, rho):
     n, d = x.shape
     for ch in prange((n + CHUNK - 1) // CHUNK):
         i0, i1, most = chunk_rows(off, ch, CHUNK)
@@ -74,21 +72,17 @@ def _density_sum(x, m, h, off, idx, kid, sigma, rho):
                     hj[k] = h[j]
                     w[k] = m[j]
             # ... then m_j W_ij over contiguous arrays: a vectorised loop, compiled once per
-            # kernel (a loop that could take any of the three shapes would not vectorise)
-            if kid == CUBIC:
-                _density_terms_cubic(d, nn, r2, hj, w, hi)
-            elif kid == WENDLAND_C2:
-                _density_terms_wendland_c2(d, nn, r2, hj, w, hi)
-            else:
-                _density_terms_quintic(d, nn, r2, hj, w, hi)
-            self_term = m[i] * _pow_dim(inv_hi, d) * _shape(kid, d, 0.0)
+            # kernel (a loop that could take any of the kernels' shapes would not vectorise)
+            _for_kernel(kernel_id, _density_terms, (d, nn, r2, hj, w, hi))
+            self_term = m[i] * _pow_dim(inv_hi, d) * _shape(kernel_id, d, 0.0)
             rho[i] = sigma * (self_term + _lane_sum(w, nn))
 
 
 _density_serial, _density_parallel = serial_and_parallel(_density_sum)
 
 
-def density_sum(x, m, h, nbrs, kernel, dim, out=None):
+def density_sum(x: np.ndarray, m: np.ndarray, h: np.ndarray, nbrs: Neighbours, kernel: Kernel, dim: int,
+                out: np.ndarray | None = None) -> np.ndarray:
     r"""Density summation :math:`\rho_i = \sum_j m_j W(r_{ij}, h_{ij})` (Eqn. 2, line 1).
 
     The self-term :math:`m_i W(0, h_i)` is included; pairs use the mean smoothing
@@ -109,14 +103,15 @@ def density_sum(x, m, h, nbrs, kernel, dim, out=None):
     -------
     ndarray (N,)
     """
+    kernel_id = compiled_id(kernel)
     rho = np.empty(x.shape[0]) if out is None else out
     pick(_density_serial, _density_parallel, x.shape[0])(
-        x, m, h, nbrs.offsets, nbrs.idx, kernel.kid, kernel.norm(dim), rho)
+        x, m, h, nbrs.offsets, nbrs.idx, kernel_id, kernel.norm(dim), rho)
     return rho
 
 
 class DensitySummation(Effect):
-    """Density from the particle positions, :math:`\\rho_i = \\sum_j m_j W_{ij}`."""
+    r"""Density from the particle positions, :math:`\rho_i = \sum_j m_j W_{ij}`."""
 
     name = "density_summation"
     summary = "density by summation over neighbours, rho_i = sum_j m_j W_ij"
@@ -126,10 +121,11 @@ class DensitySummation(Effect):
     PARAMS = {}
 
     def compute(self, state, nbrs, ctx):
+        """Sum the density into ``state["rho"]`` (Eqn. 2, first line)."""
         density_sum(state["x"], state["m"], state["h"], nbrs, ctx.kernel, ctx.dim, out=state["rho"])
 
 
-def _h_newton(x, m, h, off, idx, kid, sigma, eta, tol, max_iter, h_limit, rho, iters, ok):
+def _h_newton(x, m, h, off, idx, kernel_id, sigma, eta, tol, max_iter, h_limit, rho, iters, ok):
     """Per particle: solve sum_j m_j W(r_ij, h) = m_i (eta / h)^d for h by Newton's method.
 
     Only neighbours in the particle's (gather) list are used; ``h_limit`` is the
@@ -154,13 +150,13 @@ def _h_newton(x, m, h, off, idx, kid, sigma, eta, tol, max_iter, h_limit, rho, i
             it = 0
             while it < max_iter:
                 it += 1
-                s = m[i] * sigma / _ipow(hi, d) * _shape(kid, d, 0.0)
+                s = m[i] * sigma / _ipow(hi, d) * _shape(kernel_id, d, 0.0)
                 ds = -d * s / hi                                  # d/dh of the self term
                 w = sigma / _ipow(hi, d)
                 for k in range(nn):
                     q = rr[k] / hi
-                    s += mj[k] * w * _shape(kid, d, q)
-                    ds -= mj[k] * w / hi * (d * _shape(kid, d, q) + q * _dshape(kid, d, q))
+                    s += mj[k] * w * _shape(kernel_id, d, q)
+                    ds -= mj[k] * w / hi * (d * _shape(kernel_id, d, q) + q * _dshape(kernel_id, d, q))
                 target = m[i] * _ipow(eta / hi, d)
                 f = s - target
                 fp = ds + d * target / hi
@@ -181,17 +177,18 @@ def _h_newton(x, m, h, off, idx, kid, sigma, eta, tol, max_iter, h_limit, rho, i
             ok[i] = converged and hi <= h_limit[i]
             h[i] = min(hi, h_limit[i])
             # density at the final h
-            s = m[i] * sigma / _ipow(h[i], d) * _shape(kid, d, 0.0)
+            s = m[i] * sigma / _ipow(h[i], d) * _shape(kernel_id, d, 0.0)
             for k in range(nn):
-                s += mj[k] * sigma / _ipow(h[i], d) * _shape(kid, d, rr[k] / h[i])
+                s += mj[k] * sigma / _ipow(h[i], d) * _shape(kernel_id, d, rr[k] / h[i])
             rho[i] = s
 
 
 _h_newton_serial, _h_newton_parallel = serial_and_parallel(_h_newton)
 
 
-def density_and_h(x, m, h, kernel, dim, eta=1.2, tol=1e-6, max_iter=30, margin=1.3,
-                  search="cell", max_rebuilds=10):
+def density_and_h(x: np.ndarray, m: np.ndarray, h: np.ndarray, kernel: Kernel, dim: int, eta: float = 1.2,
+                  tol: float = 1e-6, max_iter: int = 30, margin: float = 1.3, search: str = "cell",
+                  max_rebuilds: int = 10) -> tuple[np.ndarray, np.ndarray, dict]:
     r"""Solve density and smoothing length together (manual Eqns. 2 and 10).
 
     For every particle, find :math:`h_i` with
@@ -210,6 +207,7 @@ def density_and_h(x, m, h, kernel, dim, eta=1.2, tol=1e-6, max_iter=30, margin=1
     """
     from sphcourse.solver.neighbours import neighbour_lists
 
+    kernel_id = compiled_id(kernel)
     h = np.array(h, dtype=np.float64, copy=True)
     n = x.shape[0]
     rho = np.empty(n)
@@ -222,7 +220,7 @@ def density_and_h(x, m, h, kernel, dim, eta=1.2, tol=1e-6, max_iter=30, margin=1
     while True:
         h_search = margin * h
         nbrs = neighbour_lists(x, h_search, kernel.support, search, gather=True)
-        fn(x, m, h, nbrs.offsets, nbrs.idx, kernel.kid, kernel.norm(dim), float(eta), float(tol),
+        fn(x, m, h, nbrs.offsets, nbrs.idx, kernel_id, kernel.norm(dim), float(eta), float(tol),
            int(max_iter), h_search, rho, iters, ok)
         max_it = max(max_it, int(iters[todo].max())) if todo.size else max_it
         todo = np.flatnonzero(~ok)
@@ -257,6 +255,7 @@ class DensityAndSmoothingLength(Effect):
         self.stats = {"evaluations": 0, "iterations_max": 0, "rebuilds": 0, "unconverged_max": 0}
 
     def compute(self, state, nbrs, ctx):
+        """Solve ``state["rho"]`` and ``state["h"]`` together (Eqns. 2 and 10)."""
         rho, h, info = density_and_h(state["x"], state["m"], state["h"], ctx.kernel, ctx.dim,
                                      self.eta, self.tol, self.max_iter)
         state["rho"][:] = rho
@@ -268,4 +267,5 @@ class DensityAndSmoothingLength(Effect):
         st["unconverged_max"] = max(st["unconverged_max"], info["unconverged"])
 
     def report(self):
+        """Newton statistics of the run: evaluations, most iterations, rebuilds, unconverged."""
         return dict(self.stats)

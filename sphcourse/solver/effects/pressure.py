@@ -2,11 +2,12 @@ r"""Pressure force and the matching energy equation (Eqn. 2, lines 2 and 3, with
 from __future__ import annotations
 
 import numpy as np
+from numba import literally
 
 from sphcourse.solver._jit import jit, pick, prange, serial_and_parallel
-from sphcourse.solver.neighbours import chunk_rows
-from sphcourse.solver.kernels import CUBIC, QUINTIC, WENDLAND_C2, _dshape, _lane_dot, _lane_sum, _pow_dim
 from sphcourse.solver.effects.base import Effect, Param
+from sphcourse.solver.kernels import Kernel, _dshape, _for_kernel, _lane_dot, _lane_sum, _pow_dim, compiled_id
+from sphcourse.solver.neighbours import Neighbours, chunk_rows
 
 ENERGY_FORMS = ("symmetric", "asymmetric")
 
@@ -15,40 +16,28 @@ ENERGY_FORMS = ("symmetric", "asymmetric")
 CHUNK = 256
 
 
-@jit(inline="always")
-def _pressure_terms(K, d, nn, r2, vdx, hj, g, hi, sigma):
-    """For kernel K: g[k] <- g[k] F_ij and vdx[k] <- g[k] F_ij v_ij.x_ij / 2, where
-    grad_i W_ij = F_ij x_ij; a pair at r = 0 (particles on top of each other) adds nothing.
+@jit
+def _pressure_terms(kernel_id, args):
+    """The pressure terms of Eqn. 2: g[k] <- g[k] F_ij and vdx[k] <- g[k] F_ij v_ij.x_ij / 2.
 
-    (For h_j = h_i, 2 / (h_i + h_j) is exactly 1 / h_i: one formula serves both.)
+    ``args`` is ``(d, nn, r2, vdx, hj, g, hi, sigma)``; grad_i W_ij = F_ij x_ij, and a pair
+    at r = 0 (particles on top of each other) adds nothing. Called through
+    :func:`~sphcourse.solver.kernels._for_kernel`: compiled once per kernel, with
+    ``kernel_id`` a constant, so that the loop vectorises. (For h_j = h_i,
+    2 / (h_i + h_j) is exactly 1 / h_i: one formula serves both.)
     """
+    literally(kernel_id)
+    d, nn, r2, vdx, hj, g, hi, sigma = args
     for k in range(nn):
         r = np.sqrt(r2[k])
         inv_h = 2.0 / (hi + hj[k])                          # 1 / h_ij (Eqn. 7)
-        F = sigma * (_pow_dim(inv_h, d) * inv_h) * _dshape(K, d, r * inv_h) / r
+        F = sigma * (_pow_dim(inv_h, d) * inv_h) * _dshape(kernel_id, d, r * inv_h) / r
         gk = g[k] * F if r2[k] > 0.0 else 0.0
         vdx[k] = 0.5 * gk * vdx[k]
         g[k] = gk
 
 
-# one compiled function per kernel, shared by the serial and the parallel loop (compiling
-# the three inlined variants into every loop took several times as long)
-@jit
-def _pressure_terms_cubic(d, nn, r2, vdx, hj, g, hi, sigma):
-    _pressure_terms(CUBIC, d, nn, r2, vdx, hj, g, hi, sigma)
-
-
-@jit
-def _pressure_terms_wendland_c2(d, nn, r2, vdx, hj, g, hi, sigma):
-    _pressure_terms(WENDLAND_C2, d, nn, r2, vdx, hj, g, hi, sigma)
-
-
-@jit
-def _pressure_terms_quintic(d, nn, r2, vdx, hj, g, hi, sigma):
-    _pressure_terms(QUINTIC, d, nn, r2, vdx, hj, g, hi, sigma)
-
-
-def _pressure(x, v, m, h, rho, p, off, idx, kid, sigma, dvdt, dedt, own):
+def _pressure(x, v, m, h, rho, p, off, idx, kernel_id, sigma, dvdt, dedt, asymmetric):
     n, d = x.shape
     prho2 = np.empty(n)                 # p / rho^2 once per particle, not once per pair
     for i in range(n):                  # (a vectorised loop: not worth a parallel region)
@@ -89,7 +78,7 @@ def _pressure(x, v, m, h, rho, p, off, idx, kid, sigma, dvdt, dedt, own):
                     vdx[k] = (vi0 - v[j, 0]) * e0 + (vi1 - v[j, 1]) * e1 + (vi2 - v[j, 2]) * e2
                     hj[k] = h[j]
                     g[k] = m[j] * (Pi_i + prho2[j])
-                    if own:                 # heating by p_i / rho_i^2 alone: 2 P_i / (P_i + P_j) of it
+                    if asymmetric:          # heating by p_i / rho_i^2 alone: 2 P_i / (P_i + P_j) of it
                         vdx[k] *= 2.0 * Pi_i / (Pi_i + prho2[j]) if Pi_i > 0.0 else 0.0
             else:
                 for k in range(nn):
@@ -105,16 +94,11 @@ def _pressure(x, v, m, h, rho, p, off, idx, kid, sigma, dvdt, dedt, own):
                     vdx[k] = vdotx
                     hj[k] = h[j]
                     g[k] = m[j] * (Pi_i + prho2[j])
-                    if own:
+                    if asymmetric:
                         vdx[k] *= 2.0 * Pi_i / (Pi_i + prho2[j]) if Pi_i > 0.0 else 0.0
             # ... then the pair terms over contiguous arrays: a vectorised loop, compiled once
-            # per kernel (a loop that could take any of the three shapes would not vectorise)
-            if kid == CUBIC:
-                _pressure_terms_cubic(d, nn, r2, vdx, hj, g, hi, sigma)
-            elif kid == WENDLAND_C2:
-                _pressure_terms_wendland_c2(d, nn, r2, vdx, hj, g, hi, sigma)
-            else:
-                _pressure_terms_quintic(d, nn, r2, vdx, hj, g, hi, sigma)
+            # per kernel (a loop that could take any of the kernels' shapes would not vectorise)
+            _for_kernel(kernel_id, _pressure_terms, (d, nn, r2, vdx, hj, g, hi, sigma))
             for c in range(d):
                 dvdt[i, c] -= _lane_dot(g, dx[c], nn)
             dedt[i] += _lane_sum(vdx, nn)
@@ -123,8 +107,10 @@ def _pressure(x, v, m, h, rho, p, off, idx, kid, sigma, dvdt, dedt, own):
 _pressure_serial, _pressure_parallel = serial_and_parallel(_pressure)
 
 
-def pressure_force(x, v, m, h, rho, p, nbrs, kernel, dim, dvdt=None, dedt=None,
-                   energy_form="symmetric"):
+def pressure_force(x: np.ndarray, v: np.ndarray, m: np.ndarray, h: np.ndarray, rho: np.ndarray,
+                   p: np.ndarray, nbrs: Neighbours, kernel: Kernel, dim: int, dvdt: np.ndarray | None = None,
+                   dedt: np.ndarray | None = None,
+                   energy_form: str = "symmetric") -> tuple[np.ndarray, np.ndarray]:
     r"""Pressure acceleration and heating (manual Eqn. 2 with :math:`\Pi_{ij} = 0`).
 
     .. math::
@@ -163,10 +149,11 @@ def pressure_force(x, v, m, h, rho, p, nbrs, kernel, dim, dvdt=None, dedt=None,
     """
     if energy_form not in ENERGY_FORMS:
         raise ValueError(f"energy_form must be one of {ENERGY_FORMS}, got {energy_form!r}")
+    kernel_id = compiled_id(kernel)
     dvdt = np.zeros_like(x) if dvdt is None else dvdt
     dedt = np.zeros(x.shape[0]) if dedt is None else dedt
     pick(_pressure_serial, _pressure_parallel, x.shape[0])(
-        x, v, m, h, rho, p, nbrs.offsets, nbrs.idx, kernel.kid, kernel.norm(dim), dvdt, dedt,
+        x, v, m, h, rho, p, nbrs.offsets, nbrs.idx, kernel_id, kernel.norm(dim), dvdt, dedt,
         energy_form == "asymmetric")
     return dvdt, dedt
 
@@ -185,5 +172,6 @@ class PressureForce(Effect):
     }
 
     def compute(self, state, nbrs, ctx):
+        """Add the pressure acceleration and heating to ``state["dvdt"]``, ``state["dedt"]`` (Eqn. 2)."""
         pressure_force(state["x"], state["v"], state["m"], state["h"], state["rho"], state["p"],
                        nbrs, ctx.kernel, ctx.dim, state["dvdt"], state["dedt"], self.energy_form)

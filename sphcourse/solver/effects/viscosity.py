@@ -2,25 +2,30 @@ r"""Monaghan artificial viscosity (Eqns. 3–7) in the momentum and energy equat
 from __future__ import annotations
 
 import numpy as np
+from numba import literally
 
 from sphcourse.solver._jit import jit, pick, prange, serial_and_parallel
-from sphcourse.solver.neighbours import chunk_rows
-from sphcourse.solver.kernels import CUBIC, QUINTIC, WENDLAND_C2, _dshape, _lane_dot, _lane_sum, _pow_dim
 from sphcourse.solver.effects.base import Effect, Param
-
+from sphcourse.solver.kernels import Kernel, _dshape, _for_kernel, _lane_dot, _lane_sum, _pow_dim, compiled_id
+from sphcourse.solver.neighbours import Neighbours, chunk_rows
 
 #: particles per work item of the parallel pair loop (each item allocates its scratch once)
 CHUNK = 256
 
 
-@jit(inline="always")
-def _viscosity_terms(K, d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha, beta,
-                     eps2):
-    """For kernel K and the approaching pairs k < na: mj[k] <- g = m_j Pi_ij F_ij,
-    vdx[k] <- g v_ij.x_ij / 2 and mu[k] <- -phi_ij (0 outside the kernel support).
+@jit
+def _viscosity_terms(kernel_id, args):
+    """The viscosity terms (Eqns. 3-7) of the approaching pairs k < na.
 
-    (For h_j = h_i, (h_i + h_j) / 2 is exactly h_i: one formula serves both.)
+    ``args`` is ``(d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha, beta,
+    eps2)``. mj[k] <- g = m_j Pi_ij F_ij, vdx[k] <- g v_ij.x_ij / 2 and mu[k] <- -phi_ij
+    (0 outside the kernel support), where grad_i W_ij = F_ij x_ij. Called through
+    :func:`~sphcourse.solver.kernels._for_kernel`: compiled once per kernel, with
+    ``kernel_id`` a constant, so that the loop vectorises. (For h_j = h_i,
+    (h_i + h_j) / 2 is exactly h_i: one formula serves both.)
     """
+    literally(kernel_id)
+    d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha, beta, eps2 = args
     for k in range(na):
         r = np.sqrt(r2[k])
         hij = 0.5 * (hi + hj[k])                                    # Eqn. 7
@@ -29,37 +34,14 @@ def _viscosity_terms(K, d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigm
         cbar = 0.5 * (ci + cj[k])                                   # Eqn. 6
         rhobar = 0.5 * (rhoi + rhoj[k])                             # Eqn. 5
         Pi = (-alpha * cbar * phi + beta * phi * phi) / rhobar       # Eqn. 3
-        F = sigma * (_pow_dim(inv_h, d) * inv_h) * _dshape(K, d, r * inv_h) / r
+        F = sigma * (_pow_dim(inv_h, d) * inv_h) * _dshape(kernel_id, d, r * inv_h) / r
         g = mj[k] * Pi * F
         mu[k] = -phi if F != 0.0 else 0.0            # F = 0: outside the support (a skin)
         vdx[k] = 0.5 * g * vdx[k]
         mj[k] = g
 
 
-# one compiled function per kernel, shared by the serial and the parallel loop (compiling
-# the three inlined variants into every loop took several times as long)
-@jit
-def _viscosity_terms_cubic(d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha, beta,
-                           eps2):
-    _viscosity_terms(CUBIC, d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha, beta,
-                     eps2)
-
-
-@jit
-def _viscosity_terms_wendland_c2(d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha,
-                                 beta, eps2):
-    _viscosity_terms(WENDLAND_C2, d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha,
-                     beta, eps2)
-
-
-@jit
-def _viscosity_terms_quintic(d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha,
-                             beta, eps2):
-    _viscosity_terms(QUINTIC, d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma, alpha,
-                     beta, eps2)
-
-
-def _monaghan(x, v, m, h, rho, c, off, idx, kid, sigma, alpha, beta, eps, dvdt, dedt, mu_max):
+def _monaghan(x, v, m, h, rho, c, off, idx, kernel_id, sigma, alpha, beta, eps, dvdt, dedt, mu_max):
     n, d = x.shape
     eps2 = eps * eps
     for ch in prange((n + CHUNK - 1) // CHUNK):
@@ -126,16 +108,9 @@ def _monaghan(x, v, m, h, rho, c, off, idx, kid, sigma, alpha, beta, eps, dvdt, 
                     rhoj[na] = rho[j]
                     na += (vdotx < 0.0) & (acc != 0.0)
             # ... then the pair terms over contiguous arrays: a vectorised loop, compiled once
-            # per kernel (a loop that could take any of the three shapes would not vectorise)
-            if kid == CUBIC:
-                _viscosity_terms_cubic(d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma,
-                                       alpha, beta, eps2)
-            elif kid == WENDLAND_C2:
-                _viscosity_terms_wendland_c2(d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi,
-                                             sigma, alpha, beta, eps2)
-            else:
-                _viscosity_terms_quintic(d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi, sigma,
-                                         alpha, beta, eps2)
+            # per kernel (a loop that could take any of the kernels' shapes would not vectorise)
+            _for_kernel(kernel_id, _viscosity_terms, (d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi,
+                                                      sigma, alpha, beta, eps2))
             for cc in range(d):
                 dvdt[i, cc] -= _lane_dot(mj, dx[cc], na)
             dedt[i] += _lane_sum(vdx, na)
@@ -148,8 +123,11 @@ def _monaghan(x, v, m, h, rho, c, off, idx, kid, sigma, alpha, beta, eps, dvdt, 
 _monaghan_serial, _monaghan_parallel = serial_and_parallel(_monaghan)
 
 
-def monaghan_viscosity(x, v, m, h, rho, c, nbrs, kernel, dim, alpha=1.0, beta=1.0, eps=0.1,
-                       dvdt=None, dedt=None, mu_max=None):
+def monaghan_viscosity(x: np.ndarray, v: np.ndarray, m: np.ndarray, h: np.ndarray, rho: np.ndarray,
+                       c: np.ndarray, nbrs: Neighbours, kernel: Kernel, dim: int, alpha: float = 1.0,
+                       beta: float = 1.0, eps: float = 0.1, dvdt: np.ndarray | None = None,
+                       dedt: np.ndarray | None = None,
+                       mu_max: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     r"""Artificial-viscosity acceleration and heating (manual Eqns. 2–7).
 
     .. math::
@@ -173,12 +151,13 @@ def monaghan_viscosity(x, v, m, h, rho, c, nbrs, kernel, dim, alpha=1.0, beta=1.
     mu_max : ndarray (N,)
         Largest :math:`|\phi_{ij}|` over approaching neighbours (for the time step).
     """
+    kernel_id = compiled_id(kernel)
     n = x.shape[0]
     dvdt = np.zeros_like(x) if dvdt is None else dvdt
     dedt = np.zeros(n) if dedt is None else dedt
     mu_max = np.zeros(n) if mu_max is None else mu_max
     pick(_monaghan_serial, _monaghan_parallel, n)(
-        x, v, m, h, rho, c, nbrs.offsets, nbrs.idx, kernel.kid, kernel.norm(dim),
+        x, v, m, h, rho, c, nbrs.offsets, nbrs.idx, kernel_id, kernel.norm(dim),
         float(alpha), float(beta), float(eps), dvdt, dedt, mu_max)
     return dvdt, dedt, mu_max
 
@@ -194,7 +173,8 @@ class MonaghanViscosity(Effect):
     accumulates = ("dvdt", "dedt")
     PARAMS = {
         "alpha": Param(float, 1.0, lambda a: a >= 0, "must be >= 0", "linear (bulk) viscosity alpha_Pi"),
-        "beta": Param(float, 1.0, lambda b: b >= 0, "must be >= 0", "quadratic (von Neumann-Richtmyer) beta_Pi"),
+        "beta": Param(float, 1.0, lambda b: b >= 0, "must be >= 0",
+                      "quadratic (von Neumann-Richtmyer) beta_Pi"),
         "eps": Param(float, 0.1, lambda e: e > 0, "must be > 0", "varphi = eps * h_ij keeps phi finite"),
     }
 
@@ -203,6 +183,7 @@ class MonaghanViscosity(Effect):
         return 1.2 * (self.alpha * state["c"] + self.beta * state["mu_max"])
 
     def compute(self, state, nbrs, ctx):
+        """Add the viscous acceleration and heating; store max |phi_ij| in ``state["mu_max"]``."""
         monaghan_viscosity(state["x"], state["v"], state["m"], state["h"], state["rho"], state["c"],
                            nbrs, ctx.kernel, ctx.dim, self.alpha, self.beta, self.eps,
                            state["dvdt"], state["dedt"], state["mu_max"])
