@@ -69,7 +69,8 @@ class Image:
     units: str
 
     @property
-    def pixel_area(self):
+    def pixel_area(self) -> float:
+        """Area of one pixel (m^2, or the square of the image's length unit)."""
         ny, nx = self.data.shape
         x0, x1, y0, y1 = self.extent
         return (x1 - x0) / nx * (y1 - y0) / ny
@@ -79,7 +80,7 @@ class Image:
         return float(self.data.sum() * self.pixel_area)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _table(kernel_name):
     from scipy.integrate import quad
 
@@ -92,7 +93,7 @@ def _table(kernel_name):
         top = np.sqrt(s_max * s_max - qi * qi)
         # the shape has breaks at integer q (cubic: 1; quintic: 1, 2): tell quad where
         breaks = [np.sqrt(b * b - qi * qi) for b in range(1, int(s_max)) if b > qi]
-        val, _ = quad(lambda s: k.numpy_shape(np.sqrt(qi * qi + s * s), 3), 0.0, top,
+        val, _ = quad(lambda s, qi=qi: k.numpy_shape(np.sqrt(qi * qi + s * s), 3), 0.0, top,
                       points=breaks or None, epsabs=1e-13, epsrel=1e-11, limit=200)
         F[i] = 2.0 * sigma * val
     return q, F
@@ -141,7 +142,8 @@ def _grid(x, h, support, a, b, extent, resolution):
         extent = (cx - half, cx + half, cy - half, cy + half)
     extent = tuple(float(e) for e in extent)
     if not (extent[1] > extent[0] and extent[3] > extent[2]):
-        raise ValueError(f"extent must be (x_min, x_max, y_min, y_max) with x_min < x_max, y_min < y_max, got {extent}")
+        raise ValueError("extent must be (x_min, x_max, y_min, y_max) with x_min < x_max, "
+                         f"y_min < y_max, got {extent}")
     if isinstance(resolution, (int, np.integer)):
         resolution = (int(resolution), int(resolution))
     nx, ny = resolution
@@ -436,7 +438,7 @@ def animate_snapshots(snapshots, m, kernel="cubic", extent=None, resolution=160,
         raise ValueError(f"kind must be 'column' or 'slice', got {kind!r}")
 
     def hh(s):
-        return s["h"] if "h" in s else h
+        return s.get("h", h)
 
     def image(s, extent):
         if kind == "column":
