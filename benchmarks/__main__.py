@@ -27,10 +27,10 @@ from pathlib import Path
 import numpy as np
 
 from sphcourse import __version__
+from sphcourse.scenes import make_scene
 from sphcourse.solver._jit import PARALLEL_MIN_N
 from sphcourse.solver.engine import run
 from sphcourse.solver.kernels import get_kernel
-from sphcourse.scenes import make_scene
 
 HERE = Path(__file__).resolve().parent
 
@@ -102,7 +102,7 @@ def bench_scaling(ns, repeats):
     for n_left in ns:
         scene_kw = dict(n_left=n_left, dt=0.005 * 320 / n_left, n_steps=40)
         run(make_scene("sod-lab", **scene_kw))
-        t, _ = median_time(lambda: run(make_scene("sod-lab", **scene_kw)), repeats)
+        t, _ = median_time(lambda kw=scene_kw: run(make_scene("sod-lab", **kw)), repeats)
         res = run(make_scene("sod-lab", **scene_kw))
         npart = res.scene.particles.n
         rows.append({"n_left": n_left, "particles": npart, "steps": res.steps,
@@ -192,7 +192,8 @@ def bench_sph_3d(n1_list, n_steps, thread_n1, repeats=3):
             for nt in counts:
                 numba.set_num_threads(nt)
                 stamps = []
-                run(_lattice_scene(n1, steps), progress=lambda step, t: stamps.append(time.perf_counter()))
+                run(_lattice_scene(n1, steps),
+                    progress=lambda step, t, stamps=stamps: stamps.append(time.perf_counter()))
                 per_step[nt].extend(np.diff(stamps).tolist())   # step 2 on: no set-up inside
                 ref[nt].extend(reference() for _ in range(10))
         numba.set_num_threads(full)

@@ -23,11 +23,11 @@ from pathlib import Path
 import numpy as np
 
 from sphcourse import __version__
-from sphcourse.solver.engine import Checkpoints, latest_checkpoint, run
 from sphcourse.constants import DAY
-from sphcourse.scenes.initial_conditions import make_planet
-from sphcourse.io.planet_file import read_planet, write_planet, Planet
+from sphcourse.io.planet_file import Planet, read_planet, write_planet
 from sphcourse.scenes import make_scene
+from sphcourse.scenes.initial_conditions import make_planet
+from sphcourse.solver.engine import Checkpoints, latest_checkpoint, run
 
 HERE = Path(__file__).resolve().parent
 
@@ -91,8 +91,9 @@ def replay_last(coll, work, out):
     info = {"date": datetime.now(timezone.utc).isoformat(timespec="seconds"), "sphcourse": __version__,
             "checkpoint": ck.name, "from_step": saved["step"], "t_start": saved["t"], "steps": res.steps,
             "wall_time_s": res.wall_time, "per_step_s": res.wall_time / res.steps,
-            "timings_s": res.timings, "h_percentiles": dict(zip(("min", "median", "99%", "max"),
-                                                                 np.percentile(h, [0, 50, 99, 100]).tolist()))}
+            "timings_s": res.timings,
+            "h_percentiles": dict(zip(("min", "median", "99%", "max"),
+                                      np.percentile(h, [0, 50, 99, 100]).tolist(), strict=True))}
     (out / "collision_late.json").write_text(json.dumps(info, indent=2, default=float) + "\n")
     top = sorted(res.timings.items(), key=lambda kv: -kv[1])
     md = [f"The end of the collision run again from its checkpoint at step {saved['step']} "

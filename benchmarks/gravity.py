@@ -26,6 +26,7 @@ import platform
 import statistics
 import sys
 import time
+from functools import partial
 
 import numba
 import numpy as np
@@ -157,7 +158,7 @@ def bench_tree(n, repeats, thetas=(0.3, 0.5, 0.7)):
     for theta in thetas:
         at, _ = tree_gravity(x, m, h, G=1.0, theta=theta)
         err = np.linalg.norm(at - acc, axis=1) / norm
-        ts = [_timed(lambda: tree_gravity(x, m, h, G=1.0, theta=theta)) for _ in range(repeats)]
+        ts = [_timed(partial(tree_gravity, x, m, h, G=1.0, theta=theta)) for _ in range(repeats)]
         t = statistics.median(ts)
         rows.append({"theta": theta, "time_s": t, "speedup": t_brute / t,
                      "median_error": float(np.median(err)),
@@ -177,7 +178,7 @@ def bench_threads(ns, repeats):
             for _ in range(repeats):
                 for threads in (1, 2):
                     numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
-                    times[threads].append(_timed(lambda: brute_gravity(x, m, h, G=1.0)))
+                    times[threads].append(_timed(partial(brute_gravity, x, m, h, G=1.0)))
             med = {k: statistics.median(v) for k, v in times.items()}
             rows.append({"n": n, "one_thread_s": med[1], "two_threads_s": med[2],
                          "speedup": med[1] / med[2], "times_s": times})

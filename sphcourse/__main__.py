@@ -80,7 +80,7 @@ def _parse_settings(items):
 
 
 def _jsonable(obj):
-    from sphcourse.course.study import _jsonable as jsonable   # numpy scalars and arrays to JSON types
+    from sphcourse.course.study import _jsonable as jsonable  # numpy scalars and arrays to JSON types
 
     return jsonable(obj)
 
@@ -193,8 +193,8 @@ def _cmd_run(args):
     matplotlib.use("Agg")
 
     from sphcourse.course.analysis import l1_errors, oscillation_measure
-    from sphcourse.solver.engine import Checkpoints, SimulationUnstable, latest_checkpoint, run
     from sphcourse.scenes import make_scene
+    from sphcourse.solver.engine import Checkpoints, SimulationUnstable, latest_checkpoint, run
 
     _deprecated_checkpoint_flag(args)
     resume_from = None
@@ -204,7 +204,8 @@ def _cmd_run(args):
                              "from DIR/run.json; give no scene, --set, --output or --checkpoint-every")
         out = Path(args.resume)
         if not (out / "run.json").is_file():
-            raise ValueError(f"{out} holds no resumable run (no run.json; start runs with --checkpoint-every K)")
+            raise ValueError(f"{out} holds no resumable run "
+                             "(no run.json; start runs with --checkpoint-every K)")
         if (out / "summary.json").exists():
             raise ValueError(f"the run in {out} has already finished (summary.json); nothing to resume")
         saved = json.loads((out / "run.json").read_text())
@@ -268,8 +269,8 @@ def _cmd_run(args):
 
 
 def _cmd_planet(args):
-    from sphcourse.scenes.initial_conditions import make_planet
     from sphcourse.io.planet_file import write_planet
+    from sphcourse.scenes.initial_conditions import make_planet
 
     planet = make_planet(args.n, method=args.method, seed=args.seed)
     out = Path(args.outdir) / f"Planet{planet.n}.dat"
@@ -312,8 +313,13 @@ def _cmd_swift_check(args):
 def _cmd_swift_export(args):
     import warnings
 
-    from sphcourse.io.swift import (SwiftExportWarning, check_swift_file, swift_commands,
-                                    swift_parameter_file, write_swift_ics)
+    from sphcourse.io.swift import (
+        SwiftExportWarning,
+        check_swift_file,
+        swift_commands,
+        swift_parameter_file,
+        write_swift_ics,
+    )
     from sphcourse.scenes import make_scene
 
     out = Path(args.outdir)
@@ -345,7 +351,8 @@ def _cmd_swift_export(args):
     return 0
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``python -m sphcourse``, one sub-command per command above."""
     parser = argparse.ArgumentParser(prog="python -m sphcourse",
                                      description="sphcourse: the SPH lab course's tools.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -409,7 +416,12 @@ def build_parser():
     return parser
 
 
-def main(argv=None):
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line ``argv`` (default: ``sys.argv[1:]``); return the exit code.
+
+    0 on success; 1 when the simulation went unstable (or ``swift-check`` found problems);
+    2 for an error in the command.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     from sphcourse.solver.engine import SimulationUnstable

@@ -89,7 +89,9 @@ def test_the_layer_check_catches_a_wrong_import(tmp_path, monkeypatch):
     """The check itself: a solver module importing the course tools is reported."""
     fake = tmp_path / "sphcourse" / "solver" / "bad.py"
     fake.parent.mkdir(parents=True)
-    fake.write_text("def f():\n    from sphcourse.course.analysis import l1_errors\n    from ..scenes import SCENES\n")
+    fake.write_text("def f():\n"
+                    "    from sphcourse.course.analysis import l1_errors\n"
+                    "    from ..scenes import SCENES\n")
     monkeypatch.setattr(sys.modules[__name__], "ROOT", tmp_path)
     found = [mod for _, mod in _imports(fake)]
     assert found == ["sphcourse.course.analysis", "sphcourse.scenes"]

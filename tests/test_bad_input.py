@@ -7,8 +7,8 @@ parameters, particle masses and NaN energies), tests/test_cli.py (the same throu
 import numpy as np
 import pytest
 
-from sphcourse.solver.engine import Particles, Scene, SceneError, Snapshots, TimeControl
 from sphcourse.scenes import make_scene, shock_tube
+from sphcourse.solver.engine import Particles, Scene, SceneError, Snapshots, TimeControl
 
 
 def two_particles_3d():
@@ -47,7 +47,8 @@ def test_time_control_refuses(kwargs, message):
     (dict(variable_h="yes"), r"variable_h must be True or False, got 'yes'"),
     (dict(snapshot_every=1.5), r"snapshots: every must be a positive integer, got 1.5"),
     (dict(neighbours="cel"), r"unknown neighbour search 'cel'; known: brute, cell, kdtree"),
-    (dict(alpah=1.0), r"scene 'sod-lab' has no parameter 'alpah'; known parameters: n_left, gamma, eta, alpha"),
+    (dict(alpah=1.0),
+     r"scene 'sod-lab' has no parameter 'alpah'; known parameters: n_left, gamma, eta, alpha"),
 ])
 def test_sod_lab_refuses(overrides, message):
     with pytest.raises(SceneError, match=message):
@@ -72,7 +73,8 @@ def test_unknown_scene_names(name):
 
 
 @pytest.mark.parametrize("left, right, kwargs, message", [
-    ((1.0, 0.0), (0.125, 0.0, 0.1), {}, r"the left state must be three numbers \(rho, u, p\), got \(1.0, 0.0\)"),
+    ((1.0, 0.0), (0.125, 0.0, 0.1), {},
+     r"the left state must be three numbers \(rho, u, p\), got \(1.0, 0.0\)"),
     (1.0, (0.125, 0.0, 0.1), {}, r"the left state must be three numbers"),
     ((1.0, 0.0, 1.0), ("a", 0.0, 0.1), {}, r"right state rho must be a number, got 'a'"),
     ((1.0, float("nan"), 1.0), (0.125, 0.0, 0.1), {}, r"left state u must be finite, got nan"),
@@ -119,8 +121,10 @@ def test_planet_scenes_refuse(scene, overrides, message):
     (dict(x=[0.0, float("nan")], m=1.0, h=1.0), r"particle positions x: positions contain NaN or inf"),
     (dict(x=np.zeros((3, 4)), m=1.0, h=1.0), r"positions must have shape \(N,\) or \(N, d\) with d in 1..3"),
     (dict(x=[0.0, 1.0], m=1.0, h="a"), r"particle field 'h' must be a number or 2 numbers"),
-    (dict(x=[0.0, 1.0, 2.0], m=[1.0, 1.0], h=1.0), r"particle field 'm' must be a number or 3 numbers .*\(2,\)"),
-    (dict(x=[0.0, 1.0], m=1.0, h=1.0, v=[1.0, 2.0, 3.0]), r"velocities have shape \(3,\), positions \(2, 1\)"),
+    (dict(x=[0.0, 1.0, 2.0], m=[1.0, 1.0], h=1.0),
+     r"particle field 'm' must be a number or 3 numbers .*\(2,\)"),
+    (dict(x=[0.0, 1.0], m=1.0, h=1.0, v=[1.0, 2.0, 3.0]),
+     r"velocities have shape \(3,\), positions \(2, 1\)"),
     (dict(x=[0.0, 1.0], m=1.0, h=-1.0), r"particle field 'h' must be positive"),
 ])
 def test_particles_refused(kwargs, message):

@@ -48,7 +48,7 @@ def test_thread_table_has_every_statistic(quick):
         for key in ("speedup", "speedup_min", "speedup_median", "reference_speedup"):
             assert row[key] > 0, key
         for q in ("min", "p10", "median"):
-            assert 0 < row["one_thread_step_s"][q] and 0 < row["all_threads_step_s"][q]
+            assert row["one_thread_step_s"][q] > 0 and row["all_threads_step_s"][q] > 0
         assert row["one_thread_step_s"]["min"] <= row["one_thread_step_s"]["p10"] <= \
             row["one_thread_step_s"]["median"]
 

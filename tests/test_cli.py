@@ -26,7 +26,8 @@ def test_run_sod_lab_writes_results(tmp_path):
     out = tmp_path / "out"
     res = cli("run", "sod-lab", "--output", str(out))
     assert res.returncode == 0, res.stderr
-    assert sorted(p.name for p in out.iterdir()) == ["final.npz", "history.csv", "profiles.png", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["final.npz", "history.csv", "profiles.png",
+                                                    "summary.json"]
     hist = np.genfromtxt(out / "history.csv", delimiter=",", names=True)
     assert len(hist) == 41 and hist["t"][-1] == pytest.approx(0.2)
     assert set(hist.dtype.names) == {"t", "E_kinetic", "E_internal", "E_potential", "E_total", "mass", "p_x"}
@@ -55,8 +56,10 @@ def test_set_overrides_parameters(tmp_path):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["run", "sodd"], "unknown scene 'sodd'; known scenes: collision, planet-collision, planet-evolve, planet-relax, sod, sod-lab, sod-lab-inviscid"),
-    (["run", "sod-lab", "--set", "alpah=2"], "scene 'sod-lab' has no parameter 'alpah'; known parameters: n_left"),
+    (["run", "sodd"], "unknown scene 'sodd'; known scenes: collision, planet-collision, planet-evolve, "
+                      "planet-relax, sod, sod-lab, sod-lab-inviscid"),
+    (["run", "sod-lab", "--set", "alpah=2"],
+     "scene 'sod-lab' has no parameter 'alpah'; known parameters: n_left"),
     (["run", "sod-lab", "--set", "alpha=fast"], "parameter 'alpha' expects a number, got 'fast'"),
     (["run", "sod-lab", "--set", "n_steps=2.5"], "parameter 'n_steps' expects an integer"),
     (["run", "sod-lab", "--set", "alpha"], "--set expects name=value"),
@@ -90,8 +93,8 @@ def test_run_planet_relax_writes_the_settled_planet(tmp_path):
     out = tmp_path / "relax"
     res = cli("run", "planet-relax", "--set", "stop_after=0.5", "--output", str(out))
     assert res.returncode == 0, res.stderr
-    assert sorted(p.name for p in out.iterdir()) == ["Planet1035.dat", "final.npz", "history.csv", "profiles.png",
-                                                    "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["Planet1035.dat", "final.npz", "history.csv",
+                                                    "profiles.png", "summary.json"]
     s = json.loads((out / "summary.json").read_text())
     assert s["stopped_by"].startswith("E_kin / |E_pot|")
     assert [e["name"] for e in s["scene"]["effects"]][-2:] == ["self_gravity", "damping"]

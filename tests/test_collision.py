@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from sphcourse.solver.engine import run
-from sphcourse.scenes.initial_conditions import make_planet
 from sphcourse.scenes import collision_scene, mutual_escape_speed
+from sphcourse.scenes.initial_conditions import make_planet
+from sphcourse.solver.engine import run
 
 
 @pytest.fixture(scope="module")

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sphcourse.solver.engine import run
 from sphcourse.scenes import make_scene
+from sphcourse.solver.engine import run
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -39,8 +39,8 @@ def test_sod_lab_adaptive_variable_h_twice_bit_identical():
 
 @pytest.mark.parametrize("gravity", ["brute", "tree"])
 def test_small_planet_with_gravity_twice_bit_identical(gravity):
-    from sphcourse.scenes.initial_conditions import make_planet
     from sphcourse.scenes import planet_scene
+    from sphcourse.scenes.initial_conditions import make_planet
 
     planet = make_planet(150, method="lattice")
     runs = [run(planet_scene(planet, "det", "determinism", t_end=0.5, gravity=gravity))

@@ -8,7 +8,7 @@ METHODS = sorted(SEARCHES)
 
 
 def as_set(p):
-    return set(zip(p.i.tolist(), p.j.tolist()))
+    return set(zip(p.i.tolist(), p.j.tolist(), strict=True))
 
 
 def reference_pairs(x, radius):

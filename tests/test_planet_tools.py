@@ -2,11 +2,10 @@
 import numpy as np
 import pytest
 
-from sphcourse.course.analysis import body_history, body_measures, bound_mass_fraction
 from sphcourse.constants import DAY, G
-from sphcourse.exact.rotation import FIGURE5, figure5_table, rotational_angular_momentum
-from sphcourse.course.analysis import spin_angular_momentum
+from sphcourse.course.analysis import body_history, body_measures, bound_mass_fraction, spin_angular_momentum
 from sphcourse.course.plotting import collision_geometry
+from sphcourse.exact.rotation import FIGURE5, figure5_table, rotational_angular_momentum
 from sphcourse.scenes import mutual_escape_speed
 
 
@@ -32,8 +31,8 @@ def test_spin_of_a_uniform_ball_matches_eqn13():
     T = 0.41 * DAY
     com = x.mean(axis=0)
     v = np.cross([0.0, 0.0, 2 * np.pi / T], x - com) + np.array([1e3, 2e3, 0.0])   # plus a drift
-    L = spin_angular_momentum(x, v, m)
-    assert L == pytest.approx(rotational_angular_momentum(m.sum(), 7e7, T), rel=1e-2)
+    spin = spin_angular_momentum(x, v, m)
+    assert spin == pytest.approx(rotational_angular_momentum(m.sum(), 7e7, T), rel=1e-2)
     with pytest.raises(ValueError, match="must be positive"):
         rotational_angular_momentum(1.0, 1.0, 0.0)
 
@@ -48,8 +47,8 @@ def test_body_measures_of_a_uniform_ball():
     assert b["r50"] == pytest.approx(0.5 ** (1 / 3), rel=1e-2)
     assert b["r90"] == pytest.approx(0.9 ** (1 / 3), rel=1e-2)
     assert b["rho_core"] == 2.0 and np.allclose(b["com"], 5.0, atol=1e-2)
-    hist = body_history([{"t": 0.0, "x": st["x"], "rho": st["rho"]}, {"t": 1.0, "x": 2 * st["x"], "rho": st["rho"]}],
-                        st["m"])
+    hist = body_history([{"t": 0.0, "x": st["x"], "rho": st["rho"]},
+                         {"t": 1.0, "x": 2 * st["x"], "rho": st["rho"]}], st["m"])
     assert hist["r90"][1] == pytest.approx(2 * hist["r90"][0]) and list(hist["t"]) == [0.0, 1.0]
 
 

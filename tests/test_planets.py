@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from sphcourse.constants import JUPITER_MASS, JUPITER_RADIUS
+from sphcourse.exact.polytrope import polytrope_n1
 from sphcourse.io.planet_file import Planet, PlanetFileError, read_planet, write_planet
 from sphcourse.scenes.initial_conditions import make_planet
-from sphcourse.exact.polytrope import polytrope_n1
 
 DATA = Path(__file__).resolve().parent.parent / "sphcourse" / "data"
 GOOD = "0 0 0 0 0 0 1 2 3\n1 0 0 0 1 0 1 2 3\n"
@@ -34,7 +34,9 @@ def test_round_trip_is_exact(tmp_path):
 
 
 def test_plain_instructor_style_file_loads(tmp_path):
-    pl = read_planet(planet_file(tmp_path, "  1.5e6 0 0  0 0 0  1e24 1000 1e11\n\n2e6\t0 0 0 0 0 1e24 900 9e10\n"))
+    pl = read_planet(planet_file(tmp_path, "  1.5e6 0 0  0 0 0  1e24 1000 1e11\n"
+                                           "\n"
+                                           "2e6\t0 0 0 0 0 1e24 900 9e10\n"))
     assert pl.n == 2 and pl.x[1, 0] == 2e6
     np.testing.assert_allclose(pl.internal_energy(gamma=2.0), pl.p / pl.rho)
 
@@ -49,7 +51,8 @@ def test_plain_instructor_style_file_loads(tmp_path):
     ("0 0 0 0 0 0 1 -2 3\n", "line 1: rho must be positive"),
     ("0 0 0 0 0 0 1 2 -3\n", "line 1: p must be positive"),
     ("# header only\n", "no particles in the file"),
-    ("5 5 5 0 0 0 1 2 3\n0 0 0 0 0 0 1 2 3\n5 5 5 1 0 0 1 2 3\n", "line 3: duplicate position, the same as line 1"),
+    ("5 5 5 0 0 0 1 2 3\n0 0 0 0 0 0 1 2 3\n5 5 5 1 0 0 1 2 3\n",
+     "line 3: duplicate position, the same as line 1"),
 ])
 def test_bad_planet_files_are_refused_with_the_line(tmp_path, text, message):
     path = planet_file(tmp_path, text)

@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 
 from sphcourse.course import render
-from sphcourse.solver.kernels import KERNELS
 from sphcourse.io.planet_file import read_planet
 from sphcourse.scenes import data_file
+from sphcourse.solver.kernels import KERNELS
 
 
 def _blobs(n=200, seed=3):
@@ -30,7 +30,8 @@ def test_projected_kernel_matches_direct_line_integral(name):
     for q in (0.0, 0.3, 0.99, 1.5):
         s = (np.arange(200000) + 0.5) * (k.support / 200000)
         direct = 2 * np.sum(k.W_numpy(np.sqrt(q * q + s * s), 1.0, 3)) * (k.support / 200000)
-        assert render.projected_kernel(q, name) == pytest.approx(direct, abs=1e-5 * render.projected_kernel(0, name))
+        peak = render.projected_kernel(0, name)
+        assert render.projected_kernel(q, name) == pytest.approx(direct, abs=1e-5 * peak)
 
 
 @pytest.mark.parametrize("name", sorted(KERNELS))

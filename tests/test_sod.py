@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from sphcourse.solver import naive
 from sphcourse.course.analysis import l1_errors, oscillation_measure
+from sphcourse.scenes import make_scene
+from sphcourse.solver import naive
 from sphcourse.solver.effects.density import density_sum
 from sphcourse.solver.effects.eos import ideal_gas
 from sphcourse.solver.effects.pressure import pressure_force
@@ -12,7 +13,6 @@ from sphcourse.solver.effects.viscosity import monaghan_viscosity
 from sphcourse.solver.engine import run
 from sphcourse.solver.kernels import KERNELS, get_kernel
 from sphcourse.solver.neighbours import neighbour_lists
-from sphcourse.scenes import make_scene
 
 
 @pytest.fixture(scope="module")

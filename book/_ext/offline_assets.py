@@ -75,7 +75,7 @@ WIDGETS_SETUP_JS = """\
     window.__jupyter_widgets_assets_path__ = dist;
     if (typeof window.requirejs === "undefined" && typeof window.require === "undefined") {
       // A global `require` object defined before require.js loads is its config.
-      window.require = {paths: {"@jupyter-widgets/html-manager/dist": dist.replace(/\/$/, "")}};
+      window.require = {paths: {"@jupyter-widgets/html-manager/dist": dist.replace(/\\/$/, "")}};
     }
   }
   // @jupyter-widgets typesets labels with the MathJax 2 call MathJax.Hub.Queue;
@@ -336,7 +336,8 @@ def install_assets(app: Sphinx) -> None:
     static = Path(app.outdir) / "_static"
     static.mkdir(parents=True, exist_ok=True)
     n = copy_mathjax(lock, static)
-    logger.info(f"offline_assets: MathJax {lock['mathjax']['version']}: {n} files -> _static/{lock['mathjax']['dest']}")
+    mathjax = lock["mathjax"]
+    logger.info(f"offline_assets: MathJax {mathjax['version']}: {n} files -> _static/{mathjax['dest']}")
     cache = cache_dir(app)
     for spec in lock["npm"]:
         tarball = fetch_npm_tarball(spec, cache)

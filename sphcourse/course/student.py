@@ -19,6 +19,7 @@ exercise after the material it uses.
 from __future__ import annotations
 
 import copy
+import os
 import re
 from pathlib import Path
 
@@ -58,8 +59,10 @@ def _placeholder(label):
     ]
 
 
-def strip_solutions(nb, name="notebook"):
+def strip_solutions(nb: nbformat.NotebookNode, name: str = "notebook") -> nbformat.NotebookNode:
     """Return a copy of ``nb`` without solutions and with all outputs cleared.
+
+    ``name`` labels the notebook in error messages.
 
     Raises
     ------
@@ -98,7 +101,7 @@ def strip_solutions(nb, name="notebook"):
     return out
 
 
-def write_student_notebooks(outdir, source="notebooks"):
+def write_student_notebooks(outdir: str | os.PathLike, source: str | os.PathLike = "notebooks") -> list[Path]:
     """Write a student version of every ``*.ipynb`` under ``source`` into ``outdir``.
 
     Returns the list of written paths. Existing files of the same name are replaced;

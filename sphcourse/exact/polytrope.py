@@ -10,8 +10,6 @@ from a polytrope :math:`P = K\rho^2`, whose Lane–Emden solution is analytic,
 
 with mass :math:`M(<r) = 4\pi\rho_c (R/\pi)^3(\sin\xi - \xi\cos\xi)`. With Jupiter's
 mass and radius (the manual's Figure 5 values) it is a fair model of a gas giant.
-__all__ = ["polytrope_n1"]
-
 
 An ideal gas with :math:`\gamma = 2` has :math:`P = (\gamma-1)\rho e = K\rho^2` when
 :math:`e = K\rho`, and keeps that relation under adiabatic evolution, so the planet
@@ -22,12 +20,25 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 
-from sphcourse.constants import G, JUPITER_MASS, JUPITER_RADIUS
+from sphcourse.constants import JUPITER_MASS, JUPITER_RADIUS, G
+
+__all__ = ["polytrope_n1"]
 
 
-def polytrope_n1(r, M=JUPITER_MASS, R=JUPITER_RADIUS, G=G):
+def polytrope_n1(r: npt.ArrayLike, M: float = JUPITER_MASS, R: float = JUPITER_RADIUS,
+                 G: float = G) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     r"""The :math:`n = 1` polytrope: density, pressure and enclosed mass at radii ``r``.
+
+    Parameters
+    ----------
+    r : array_like
+        Radii (m).
+    M, R : float
+        Total mass (kg) and radius (m) of the polytrope (default: Jupiter's).
+    G : float
+        Newton's constant (SI by default; 1.0 for code units).
 
     Returns
     -------
@@ -48,6 +59,7 @@ def polytrope_n1(r, M=JUPITER_MASS, R=JUPITER_RADIUS, G=G):
 
 
 def _radius_of_mass_fraction(f, M, R):
+    """Radius enclosing the mass fraction(s) ``f`` of the polytrope (interpolated on a fine grid)."""
     r = np.linspace(0.0, R, 20001)
     _, _, menc, _ = polytrope_n1(r, M, R)
     return np.interp(f, menc / M, r)

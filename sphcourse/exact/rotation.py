@@ -5,7 +5,6 @@ import numpy as np
 
 from sphcourse.constants import DAY
 
-
 __all__ = ["FIGURE5", "rotational_angular_momentum", "figure5_table"]
 
 
@@ -18,7 +17,7 @@ FIGURE5 = (
 )
 
 
-def rotational_angular_momentum(m, r, T):
+def rotational_angular_momentum(m: float, r: float, T: float) -> float:
     r"""Angular momentum of a uniform sphere spinning with period T (manual Eqn. 13).
 
     .. math:: L = I\omega = \frac25 m r^2 \cdot \frac{2\pi}{T} = \frac{4\pi m r^2}{5T}
@@ -42,7 +41,7 @@ def rotational_angular_momentum(m, r, T):
     return 4.0 * np.pi * m * r * r / (5.0 * T)
 
 
-def figure5_table():
+def figure5_table() -> list[dict[str, str | float]]:
     """The manual's Figure 5 recomputed with Eqn. 13: a list of dicts per body.
 
     Keys: ``body``, ``radius_km``, ``period_days``, ``mass_kg``, ``L`` (Eqn. 13,

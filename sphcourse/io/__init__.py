@@ -19,7 +19,8 @@ from __future__ import annotations
 __all__ = ["planet_file", "swift"]
 
 
-def __getattr__(name):
+def __getattr__(name: str) -> object:
+    """Import the submodule ``name`` on first use (PEP 562), so ``sphcourse.io.swift`` loads lazily."""
     if name in __all__:
         import importlib
 

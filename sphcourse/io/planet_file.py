@@ -12,9 +12,12 @@ import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+if TYPE_CHECKING:
+    from sphcourse.solver.engine import Particles
 
 __all__ = ["Planet", "PlanetFileError", "read_planet", "write_planet", "COLUMNS", "UNITS"]
 
@@ -40,27 +43,28 @@ class Planet:
     p: np.ndarray      # (N,)
 
     @property
-    def n(self):
+    def n(self) -> int:
+        """Number of particles."""
         return self.m.size
 
-    def internal_energy(self, gamma=2.0):
+    def internal_energy(self, gamma: float = 2.0) -> np.ndarray:
         r"""Specific internal energy from the ideal-gas EOS, :math:`e = p/((\gamma-1)\rho)` (Eqn. 8)."""
         if not gamma > 1:
             raise ValueError(f"gamma must be > 1, got {gamma!r}")
         return self.p / ((gamma - 1.0) * self.rho)
 
-    def smoothing_length(self, eta=1.2):
+    def smoothing_length(self, eta: float = 1.2) -> np.ndarray:
         """Eqn. (10) per particle, h = eta (m / rho)^(1/3)."""
         return eta * np.cbrt(self.m / self.rho)
 
-    def to_particles(self, gamma=2.0, eta=1.2):
+    def to_particles(self, gamma: float = 2.0, eta: float = 1.2) -> Particles:
         """Solver particles (``sphcourse.solver.engine.Particles``) with e from the EOS and h from Eqn. 10."""
         from sphcourse.solver.engine import Particles
 
         return Particles(x=self.x, v=self.v, m=self.m, h=self.smoothing_length(eta),
                          e=self.internal_energy(gamma))
 
-    def radius(self):
+    def radius(self) -> float:
         """Largest distance of a particle from the centre of mass (m)."""
         com = (self.m[:, None] * self.x).sum(axis=0) / self.m.sum()
         return float(np.max(np.linalg.norm(self.x - com, axis=1)))
@@ -89,7 +93,7 @@ def _check_values(planet, where, short=None):
         raise PlanetFileError(f"{where(b)}: duplicate position, the same as {(short or where)(a)}")
 
 
-def read_planet(path):
+def read_planet(path: str | os.PathLike) -> Planet:
     """Read a Planet file (columns x y z vx vy vz m rho p, SI units).
 
     Raises
@@ -101,7 +105,7 @@ def read_planet(path):
     """
     path = Path(path)
     rows, lines = [], []
-    with open(path, "r", encoding="utf-8") as fh:
+    with open(path, encoding="utf-8") as fh:
         for lineno, raw in enumerate(fh, start=1):
             text = raw.split("#", 1)[0].strip()
             if not text:
@@ -135,7 +139,8 @@ def _is_float(text):
         return False
 
 
-def write_planet(planet, path, overwrite=False, comment=None):
+def write_planet(planet: Planet, path: str | os.PathLike, overwrite: bool = False,
+                 comment: str | None = None) -> Path:
     """Write ``planet`` as a Planet file (full double precision; a ``#`` header line).
 
     The file is written to a temporary name and renamed into place, so an error
@@ -147,7 +152,7 @@ def write_planet(planet, path, overwrite=False, comment=None):
         raise FileExistsError(f"{path} exists; it is kept (allow replacing it with overwrite=True, "
                               "or --overwrite on the command line)")
     data = np.column_stack([planet.x, planet.v, planet.m, planet.rho, planet.p])
-    header = " ".join(f"{c}[{u}]" for c, u in zip(COLUMNS, UNITS))
+    header = " ".join(f"{c}[{u}]" for c, u in zip(COLUMNS, UNITS, strict=True))
     if comment:
         header = comment.replace("\n", " ") + "\n" + header
     path.parent.mkdir(parents=True, exist_ok=True)

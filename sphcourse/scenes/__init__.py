@@ -19,14 +19,30 @@ The registry :data:`SCENES` below names every built-in scene.
 from __future__ import annotations
 
 import inspect
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
-from sphcourse.scenes.planets import (collision_scene, data_file, mutual_escape_speed, planet_collision,
-                                      planet_evolve, planet_relax, planet_scene, shipped_planets)
-from sphcourse.scenes.shock_tubes import (SOD_LEFT, SOD_RIGHT, TABLE1_LEFT, TABLE1_RIGHT, shock_tube,
-                                          sod, sod_lab, sod_lab_inviscid)
-from sphcourse.solver.engine import SceneError
+from sphcourse.scenes.planets import (
+    collision_scene,
+    data_file,
+    mutual_escape_speed,
+    planet_collision,
+    planet_evolve,
+    planet_relax,
+    planet_scene,
+    shipped_planets,
+)
+from sphcourse.scenes.shock_tubes import (
+    SOD_LEFT,
+    SOD_RIGHT,
+    TABLE1_LEFT,
+    TABLE1_RIGHT,
+    shock_tube,
+    sod,
+    sod_lab,
+    sod_lab_inviscid,
+)
+from sphcourse.solver.engine import Scene, SceneError
 
 __all__ = ["SCENES", "SceneEntry", "get_scene", "make_scene", "shock_tube", "sod_lab", "sod_lab_inviscid",
            "sod", "SOD_LEFT", "SOD_RIGHT", "TABLE1_LEFT", "TABLE1_RIGHT", "planet_scene", "planet_relax",
@@ -36,11 +52,16 @@ __all__ = ["SCENES", "SceneEntry", "get_scene", "make_scene", "shock_tube", "sod
 
 @dataclass(frozen=True)
 class SceneEntry:
-    factory: Callable
+    """One registered scene: its factory and the one-line description ``list`` prints.
+
+    The factory's keyword parameters and their defaults are the scene's settings.
+    """
+
+    factory: Callable[..., Scene]
     description: str
 
-    def parameters(self):
-        """Parameter name -> default value."""
+    def parameters(self) -> dict[str, object]:
+        """Parameter name -> default value, in the factory's order (read from its signature)."""
         return {k: p.default for k, p in inspect.signature(self.factory).parameters.items()}
 
 
@@ -59,14 +80,15 @@ SCENES = {
 }
 
 
-def get_scene(name):
+def get_scene(name: str) -> SceneEntry:
+    """The registry entry of scene ``name``; a SceneError listing the known scenes if there is none."""
     try:
         return SCENES[name]
     except (KeyError, TypeError):
         raise SceneError(f"unknown scene {name!r}; known scenes: {', '.join(sorted(SCENES))}") from None
 
 
-def _parse_value(name, text, default):
+def _parse_value(name: str, text: str, default: object) -> object:
     """Parse ``text`` for parameter ``name`` following the type of its default."""
     low = text.strip().lower()
     if isinstance(default, bool):
@@ -95,10 +117,12 @@ def _parse_value(name, text, default):
     return text
 
 
-def make_scene(name, settings=None, **overrides):
+def make_scene(name: str, settings: dict[str, str] | None = None, **overrides: object) -> Scene:
     """Build scene ``name``; ``settings`` maps parameter names to strings (from ``--set``).
 
-    Unknown parameter names are refused with the list of known ones.
+    Each string is parsed following the type of the parameter's default;
+    ``overrides`` are passed on as they are and win over ``settings``. Unknown
+    parameter names are refused with the list of known ones (a SceneError).
     """
     entry = get_scene(name)
     params = entry.parameters()

@@ -5,6 +5,7 @@ import numpy as np
 
 from sphcourse.solver.engine import SceneError
 
+
 def _number(name, value):
     """``value`` as a finite float, or a SceneError naming the parameter."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):

@@ -15,9 +15,8 @@ import math
 import numpy as np
 
 from sphcourse.constants import JUPITER_MASS, JUPITER_RADIUS
-from sphcourse.exact.polytrope import polytrope_n1, _radius_of_mass_fraction
+from sphcourse.exact.polytrope import _radius_of_mass_fraction, polytrope_n1
 from sphcourse.io.planet_file import Planet
-
 
 __all__ = ["make_planet", "compare_placements", "cubic_lattice", "plummer_sphere"]
 
@@ -51,7 +50,8 @@ def _lattice_positions(n, M, R, seed):
     return (unit * r_new[:, None]) @ rot.T
 
 
-def make_planet(n, method="sea", M=JUPITER_MASS, R=JUPITER_RADIUS, eta=1.2, seed=0):
+def make_planet(n: int, method: str = "sea", M: float = JUPITER_MASS, R: float = JUPITER_RADIUS,
+                eta: float = 1.2, seed: int = 0) -> Planet:
     """A Jupiter-like n = 1 polytrope of ``n`` equal-mass particles, at rest, centred.
 
     The density written is the SPH density of the particles (``density_h_solve``
@@ -64,6 +64,17 @@ def make_planet(n, method="sea", M=JUPITER_MASS, R=JUPITER_RADIUS, eta=1.2, seed
         Number of particles (>= 100).
     method : {"sea", "lattice"}
         Stretched equal-area shells (``seagen``) or a radially stretched lattice.
+    M, R : float
+        Mass (kg) and radius (m) of the polytrope (default: Jupiter's).
+    eta : float
+        Smoothing-length factor of Eqn. (10) for the SPH density.
+    seed : int
+        Seed of the placement's random numbers (seagen's shell rotations, the lattice's orientation).
+
+    Returns
+    -------
+    Planet
+        The particles: exactly ``n`` on the lattice, about ``n`` on SEA shells.
     """
     from sphcourse.solver.effects.density import density_and_h
     from sphcourse.solver.kernels import get_kernel
@@ -86,7 +97,8 @@ def make_planet(n, method="sea", M=JUPITER_MASS, R=JUPITER_RADIUS, eta=1.2, seed
     return Planet(x=x, v=np.zeros_like(x), m=m, rho=rho, p=K * rho**2)
 
 
-def compare_placements(n=5000, M=JUPITER_MASS, R=JUPITER_RADIUS, seed=0):
+def compare_placements(n: int = 5000, M: float = JUPITER_MASS, R: float = JUPITER_RADIUS,
+                       seed: int = 0) -> dict[str, dict[str, float]]:
     """Initial SPH density error of each placement against the analytic profile.
 
     Returns a dict per method with the median and the 90th percentile of
@@ -104,7 +116,7 @@ def compare_placements(n=5000, M=JUPITER_MASS, R=JUPITER_RADIUS, seed=0):
     return out
 
 
-def plummer_sphere(n, seed=0, a=1.0, r_max=10.0):
+def plummer_sphere(n: int, seed: int = 0, a: float = 1.0, r_max: float = 10.0) -> np.ndarray:
     r"""Positions of ``n`` particles sampled from a Plummer sphere of scale radius ``a``.
 
     The cumulative mass is :math:`M(r)/M = r^3/(r^2 + a^2)^{3/2}`; radii beyond
@@ -122,7 +134,7 @@ def plummer_sphere(n, seed=0, a=1.0, r_max=10.0):
 
 
 # --- Sedov-Taylor blast -----------------------------------------------------------------------
-def cubic_lattice(n_side, size=1.0):
+def cubic_lattice(n_side: int, size: float = 1.0) -> np.ndarray:
     """``n_side**3`` points on a cubic lattice filling the cube ``[-size/2, size/2]^3`` (cell centres)."""
     g = (np.arange(n_side) + 0.5) * (size / n_side) - 0.5 * size
     X, Y, Z = np.meshgrid(g, g, g, indexing="ij")

@@ -6,25 +6,68 @@ from pathlib import Path
 import numpy as np
 
 from sphcourse.constants import G
-from sphcourse.io.planet_file import read_planet
-from sphcourse.scenes.initial_conditions import make_planet
+from sphcourse.io.planet_file import Planet, read_planet
 from sphcourse.scenes._params import _number
+from sphcourse.scenes.initial_conditions import make_planet
 from sphcourse.solver.engine import Particles, Scene, SceneError, TimeControl
 
-
-__all__ = ["data_file", "planet_scene", "planet_relax", "planet_evolve", "shipped_planets",
+__all__ = ["data_file", "planet_effects", "planet_scene", "planet_relax", "planet_evolve", "shipped_planets",
            "mutual_escape_speed", "collision_scene", "planet_collision"]
 
 
 # --- Project 2: planets --------------------------------------------------------------
-def data_file(name):
+def data_file(name: str) -> str:
     """Path of a Planet file shipped with the course (``name`` relative to ``sphcourse/data``)."""
     return str(Path(__file__).resolve().parent.parent / "data" / name)
 
 
-def planet_scene(planet, name, description, relax=False, gamma=2.0, eta=1.2, tau=0.5,
-                 t_end=10.0, cfl=0.3, stop_fraction=1e-4, stop_after=3.0, gravity="brute",
-                 theta=0.5, alpha=1.0, beta=2.0, energy_form="asymmetric"):
+def _planet_path(file: str) -> str:
+    """``file`` if it exists, else the shipped Planet file of that name; a SceneError if neither."""
+    path = file if Path(file).exists() else data_file(file)
+    if not Path(path).exists():
+        raise SceneError(f"no planet file {file!r} (shipped: {', '.join(shipped_planets())})")
+    return path
+
+
+def planet_effects(gamma: float = 2.0, eta: float = 1.2, gravity: str = "brute", theta: float = 0.5,
+                   energy_form: str = "asymmetric", alpha: float = 1.0,
+                   beta: float = 2.0) -> list[tuple[str, dict]]:
+    """The effect list of a self-gravitating planet (also of two colliding ones).
+
+    Density with the smoothing length solved per particle (Eqn. 10), the ideal-gas
+    EOS with the adiabatic sound speed, the pressure force, Monaghan viscosity and
+    self-gravity, in the order the engine runs them.
+
+    Parameters
+    ----------
+    gamma, eta : float
+        Adiabatic index; smoothing-length factor of Eqn. (10).
+    gravity : str
+        Self-gravity method (``"brute"`` or ``"tree"``), with opening angle ``theta``.
+    theta : float
+        Opening angle of the tree (ignored by ``"brute"``).
+    energy_form : str
+        Form of the pressure heating (see :func:`sphcourse.solver.effects.pressure.pressure_force`).
+    alpha, beta : float
+        Monaghan viscosity parameters.
+
+    Returns
+    -------
+    list of (str, dict)
+        Effect name and parameters, as :class:`~sphcourse.solver.engine.Scene` takes them.
+    """
+    return [("density_h_solve", {"eta": eta}),
+            ("ideal_gas", {"gamma": gamma, "sound_speed": "adiabatic"}),
+            ("pressure_force", {"energy_form": energy_form}),
+            ("monaghan_viscosity", {"alpha": alpha, "beta": beta}),
+            ("self_gravity", {"method": gravity, "theta": theta})]
+
+
+def planet_scene(planet: Planet, name: str, description: str, relax: bool = False, gamma: float = 2.0,
+                 eta: float = 1.2, tau: float = 0.5, t_end: float = 10.0, cfl: float = 0.3,
+                 stop_fraction: float = 1e-4, stop_after: float = 3.0, gravity: str = "brute",
+                 theta: float = 0.5, alpha: float = 1.0, beta: float = 2.0,
+                 energy_form: str = "asymmetric") -> Scene:
     """An isolated planet: variable h, ideal gas, pressure, viscosity and self-gravity.
 
     The pressure heating is in the asymmetric form by default (each particle heated
@@ -37,18 +80,13 @@ def planet_scene(planet, name, description, relax=False, gamma=2.0, eta=1.2, tau
     ``relax`` a damping effect (time ``tau``) is added and the run stops once
     E_kin < ``stop_fraction`` |E_pot| (not before ``stop_after``).
     """
-
     gamma, eta = _number("gamma", gamma), _number("eta", eta)
     if not (gamma > 1 and eta > 0):
         raise SceneError(f"planet scene needs gamma > 1 and eta > 0, got gamma = {gamma!r}, eta = {eta!r}")
     M = float(planet.m.sum())
     R = planet.radius()
     t_dyn = float(np.sqrt(R**3 / (G * M)))
-    effects = [("density_h_solve", {"eta": eta}),
-               ("ideal_gas", {"gamma": gamma, "sound_speed": "adiabatic"}),
-               ("pressure_force", {"energy_form": energy_form}),
-               ("monaghan_viscosity", {"alpha": alpha, "beta": beta}),
-               ("self_gravity", {"method": gravity, "theta": theta})]
+    effects = planet_effects(gamma, eta, gravity, theta, energy_form, alpha=alpha, beta=beta)
     if relax:
         effects.append(("damping", {"tau": tau * t_dyn}))
         time = TimeControl(cfl=cfl, t_end=t_end * t_dyn, stop_kinetic_fraction=stop_fraction,
@@ -59,9 +97,10 @@ def planet_scene(planet, name, description, relax=False, gamma=2.0, eta=1.2, tau
                  meta={"t_dyn": t_dyn, "M": M, "R": R, "n": planet.n, "gamma": gamma})
 
 
-def planet_relax(file="Planet1035.dat", gamma=2.0, eta=1.2, tau=0.5, t_end=30.0, cfl=0.3,
-                 stop_fraction=1e-4, stop_after=3.0, gravity="brute", theta=0.5,
-                 energy_form="asymmetric", n=0):
+def planet_relax(file: str = "Planet1035.dat", gamma: float = 2.0, eta: float = 1.2, tau: float = 0.5,
+                 t_end: float = 30.0, cfl: float = 0.3, stop_fraction: float = 1e-4, stop_after: float = 3.0,
+                 gravity: str = "brute", theta: float = 0.5, energy_form: str = "asymmetric",
+                 n: int = 0) -> Scene:
     """Relax a Planet file with damping until E_kin < stop_fraction |E_pot|.
 
     ``file`` is a path, or the name of a planet shipped with the course
@@ -69,10 +108,6 @@ def planet_relax(file="Planet1035.dat", gamma=2.0, eta=1.2, tau=0.5, t_end=30.0,
     polytrope of about ``n`` particles is generated instead
     (:func:`sphcourse.scenes.initial_conditions.make_planet`, SEA placement) and ``file`` is ignored.
     """
-    from pathlib import Path
-
-    from sphcourse.io.planet_file import read_planet
-
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
         raise SceneError(f"n must be a non-negative integer (0: use the file), got {n!r}")
     if n > 0:
@@ -81,9 +116,7 @@ def planet_relax(file="Planet1035.dat", gamma=2.0, eta=1.2, tau=0.5, t_end=30.0,
         planet = make_planet(int(n))
         label = f"a generated {planet.n}-particle polytrope"
     else:
-        path = file if Path(file).exists() else data_file(file)
-        if not Path(path).exists():
-            raise SceneError(f"no planet file {file!r} (shipped: {', '.join(shipped_planets())})")
+        path = _planet_path(file)
         planet = read_planet(path)
         label = Path(path).name
     return planet_scene(planet, "planet-relax",
@@ -93,41 +126,36 @@ def planet_relax(file="Planet1035.dat", gamma=2.0, eta=1.2, tau=0.5, t_end=30.0,
                         energy_form=energy_form)
 
 
-def planet_evolve(file="Planet1035.dat", gamma=2.0, eta=1.2, t_end=10.0, cfl=0.3, gravity="brute",
-                  theta=0.5, energy_form="asymmetric"):
+def planet_evolve(file: str = "Planet1035.dat", gamma: float = 2.0, eta: float = 1.2, t_end: float = 10.0,
+                  cfl: float = 0.3, gravity: str = "brute", theta: float = 0.5,
+                  energy_form: str = "asymmetric") -> Scene:
     """A Planet file left alone (no damping) for ``t_end`` dynamical times.
 
     ``file`` is a path, or the name of a planet shipped with the course; shipped
     planets are read as generated (use ``relaxed/Planet1035.dat`` for the relaxed one).
     """
-    from pathlib import Path
-
-
-    path = file if Path(file).exists() else data_file(file)
-    if not Path(path).exists():
-        raise SceneError(f"no planet file {file!r} (shipped: {', '.join(shipped_planets())})")
+    path = _planet_path(file)
     return planet_scene(read_planet(path), "planet-evolve", f"{Path(path).name} left alone (no damping)",
                         relax=False, gamma=gamma, eta=eta, t_end=t_end, cfl=cfl, gravity=gravity, theta=theta,
                         energy_form=energy_form)
 
 
-def shipped_planets():
+def shipped_planets() -> list[str]:
     """Names of the Planet files that ship with the course (relative to sphcourse/data)."""
-    from pathlib import Path
-
     root = Path(data_file(""))
     return sorted(str(p.relative_to(root)) for p in root.rglob("Planet*.dat"))
 
 
-def mutual_escape_speed(M1, R1, M2, R2):
+def mutual_escape_speed(M1: float, R1: float, M2: float, R2: float) -> float:
     r"""Mutual escape speed at contact, :math:`v_\mathrm{esc} = \sqrt{2G(M_1+M_2)/(R_1+R_2)}`."""
-
     return float(np.sqrt(2.0 * G * (M1 + M2) / (R1 + R2)))
 
 
-def collision_scene(planet, v_rel=None, impact_parameter=0.0, separation=1.5, spin_period=None,
-                    t_end=3.0, cfl=0.3, gamma=2.0, eta=1.2, gravity="brute", theta=0.5,
-                    name="planet-collision", energy_form="asymmetric"):
+def collision_scene(planet: Planet, v_rel: float | None = None, impact_parameter: float = 0.0,
+                    separation: float = 1.5, spin_period: float | None = None, t_end: float = 3.0,
+                    cfl: float = 0.3, gamma: float = 2.0, eta: float = 1.2, gravity: str = "brute",
+                    theta: float = 0.5, name: str = "planet-collision",
+                    energy_form: str = "asymmetric") -> Scene:
     r"""Two copies of ``planet`` sent at each other, in their centre-of-mass frame.
 
     The planets (radius R each, from the outermost particle) start ``separation``
@@ -137,8 +165,6 @@ def collision_scene(planet, v_rel=None, impact_parameter=0.0, separation=1.5, sp
     :math:`\mathbf v = \boldsymbol\omega\times\mathbf r` with :math:`\boldsymbol\omega = (0, 0, 2\pi/T)`
     about each planet's centre. ``t_end`` is in units of the time to contact at v_rel.
     """
-    from sphcourse.solver.engine import Scene, TimeControl
-
     M = float(planet.m.sum())
     com = (planet.m[:, None] * planet.x).sum(axis=0) / M
     x0 = planet.x - com
@@ -165,11 +191,7 @@ def collision_scene(planet, v_rel=None, impact_parameter=0.0, separation=1.5, sp
     p = np.concatenate([planet.p, planet.p])
     particles = Particles(x=x, v=vel, m=m, h=eta * np.cbrt(m / rho), e=p / ((gamma - 1) * rho))
     t_contact = max(d - 2 * R, 0.0) / v if v > 0 else 1.0
-    effects = [("density_h_solve", {"eta": eta}),
-               ("ideal_gas", {"gamma": gamma, "sound_speed": "adiabatic"}),
-               ("pressure_force", {"energy_form": energy_form}),
-               ("monaghan_viscosity", {"alpha": 1.0, "beta": 2.0}),
-               ("self_gravity", {"method": gravity, "theta": theta})]
+    effects = planet_effects(gamma, eta, gravity, theta, energy_form, alpha=1.0, beta=2.0)
     return Scene(name, particles, effects, TimeControl(cfl=cfl, t_end=t_end * t_contact),
                  description=f"two {planet.n}-particle planets, v_rel = {v:.4g} m/s, "
                              f"b = {impact_parameter} (R1+R2)",
@@ -178,22 +200,17 @@ def collision_scene(planet, v_rel=None, impact_parameter=0.0, separation=1.5, sp
                        "spin_period": spin_period})
 
 
-def planet_collision(file="relaxed/Planet1035.dat", v_rel_over_escape=1.0, impact_parameter=0.0,
-                     separation=1.5, spin_period=None, t_end=3.0, cfl=0.3, gravity="brute",
-                     theta=0.5, energy_form="asymmetric"):
+def planet_collision(file: str = "relaxed/Planet1035.dat", v_rel_over_escape: float = 1.0,
+                     impact_parameter: float = 0.0, separation: float = 1.5, spin_period: float | None = None,
+                     t_end: float = 3.0, cfl: float = 0.3, gravity: str = "brute", theta: float = 0.5,
+                     energy_form: str = "asymmetric") -> Scene:
     """Two copies of a Planet file colliding at ``v_rel_over_escape`` times the escape speed.
 
     The default ``file`` is the relaxed 1035-particle planet that ships with the course
     (``relaxed/Planet1035.dat``, made by ``python -m sphcourse run planet-relax``); a
     path to any Planet file works (relax it first).
     """
-    from pathlib import Path
-
-
-    path = file if Path(file).exists() else data_file(file)
-    if not Path(path).exists():
-        raise SceneError(f"no planet file {file!r} (shipped: {', '.join(shipped_planets())})")
-    planet = read_planet(path)
+    planet = read_planet(_planet_path(file))
     M = float(planet.m.sum())
     R = planet.radius()
     v = _number("v_rel_over_escape", v_rel_over_escape) * mutual_escape_speed(M, R, M, R)

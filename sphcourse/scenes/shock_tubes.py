@@ -1,19 +1,21 @@
 """Shock-tube scenes (Project 1)."""
 from __future__ import annotations
 
+import inspect
+from collections.abc import Callable, Sequence
+
 import numpy as np
 
 from sphcourse.exact.riemann import exact_solution
 from sphcourse.scenes._params import _number
 from sphcourse.solver.engine import Particles, Scene, SceneError, Snapshots, TimeControl
 
-
-
-__all__ = ["shock_tube", "sod_lab", "sod_lab_inviscid", "sod", "TABLE1_LEFT", "TABLE1_RIGHT", "SOD_LEFT",
+__all__ = ["shock_tube", "shock_tube_effects", "sod_lab", "sod_lab_inviscid", "sod", "SOD_LAB_DEFAULTS",
+           "SOD_LAB_INVISCID_DEFAULTS", "SOD_DEFAULTS", "TABLE1_LEFT", "TABLE1_RIGHT", "SOD_LEFT",
            "SOD_RIGHT"]
 
 
-def _state3(side, state):
+def _state3(side: str, state: object) -> tuple[float, float, float]:
     """A shock-tube state (rho, u, p) of three finite numbers."""
     try:
         values = tuple(state)
@@ -21,14 +23,48 @@ def _state3(side, state):
         values = ()
     if len(values) != 3:
         raise SceneError(f"the {side} state must be three numbers (rho, u, p), got {state!r}")
-    return tuple(_number(f"{side} state {k}", v) for k, v in zip(("rho", "u", "p"), values))
+    return tuple(_number(f"{side} state {k}", v) for k, v in zip(("rho", "u", "p"), values, strict=True))
 
 
-def shock_tube(left, right, n_left=320, x_min=-0.6, x_max=0.6, gamma=1.4, eta=1.3,
-               viscosity=True, alpha=1.0, beta=1.0, eps=0.1, sound_speed="manual",
-               kernel="cubic", integrator="leapfrog", neighbours="cell",
-               dt=0.005, n_steps=40, t_end=None, cfl=None, name="shock-tube", description="",
-               snapshot_every=0, variable_h=False):
+def shock_tube_effects(gamma: float, sound_speed: str = "manual", viscosity: dict | None = None,
+                       adaptive_h: dict | None = None) -> list[tuple[str, dict]]:
+    """The effect list of a 1-D shock tube, in the order the engine runs them.
+
+    Density by summation, (optionally) the adaptive smoothing length, the ideal-gas
+    EOS, the pressure force and (optionally) Monaghan viscosity.
+
+    Parameters
+    ----------
+    gamma : float
+        Adiabatic index of the ideal gas.
+    sound_speed : str
+        The EOS's sound-speed form (``"manual"`` or ``"adiabatic"``).
+    viscosity : dict, optional
+        Parameters of ``monaghan_viscosity`` (``alpha``, ``beta``, ``eps``); None: no viscosity.
+    adaptive_h : dict, optional
+        Parameters of ``adaptive_h`` (``eta``, ``h_max``); None: constant h.
+
+    Returns
+    -------
+    list of (str, dict)
+        Effect name and parameters, as :class:`~sphcourse.solver.engine.Scene` takes them.
+    """
+    effects = [("density_summation", {})]
+    if adaptive_h is not None:
+        effects.append(("adaptive_h", adaptive_h))
+    effects += [("ideal_gas", {"gamma": gamma, "sound_speed": sound_speed}), ("pressure_force", {})]
+    if viscosity is not None:
+        effects.append(("monaghan_viscosity", viscosity))
+    return effects
+
+
+def shock_tube(left: Sequence[float], right: Sequence[float], n_left: int = 320, x_min: float = -0.6,
+               x_max: float = 0.6, gamma: float = 1.4, eta: float = 1.3, viscosity: bool = True,
+               alpha: float = 1.0, beta: float = 1.0, eps: float = 0.1, sound_speed: str = "manual",
+               kernel: str = "cubic", integrator: str = "leapfrog", neighbours: str = "cell",
+               dt: float = 0.005, n_steps: int = 40, t_end: float | None = None, cfl: float | None = None,
+               name: str = "shock-tube", description: str = "", snapshot_every: int = 0,
+               variable_h: bool = False) -> Scene:
     """A 1-D shock tube of equal-mass particles, the membrane at x = 0.
 
     The left state ``(rho, u, p)`` fills ``x_min <= x < 0`` with ``n_left`` particles
@@ -69,13 +105,10 @@ def shock_tube(left, right, n_left=320, x_min=-0.6, x_max=0.6, gamma=1.4, eta=1.
     v = np.where(left_side, u_l, u_r)
     e = np.where(left_side, p_l / ((gamma - 1) * rho_l), p_r / ((gamma - 1) * rho_r))
     h = eta * max(dx_l, dx_r) if not variable_h else eta * np.where(left_side, dx_l, dx_r)
-    effects = [("density_summation", {}),
-               *([("adaptive_h", {"eta": eta, "h_max": 2.0 * eta * max(dx_l, dx_r)})]
-                 if variable_h else []),
-               ("ideal_gas", {"gamma": gamma, "sound_speed": sound_speed}),
-               ("pressure_force", {})]
-    if viscosity:
-        effects.append(("monaghan_viscosity", {"alpha": alpha, "beta": beta, "eps": eps}))
+    effects = shock_tube_effects(
+        gamma, sound_speed,
+        viscosity={"alpha": alpha, "beta": beta, "eps": eps} if viscosity else None,
+        adaptive_h={"eta": eta, "h_max": 2.0 * eta * max(dx_l, dx_r)} if variable_h else None)
     if cfl is not None:
         time = TimeControl(cfl=cfl, t_end=t_end if t_end is not None else dt * n_steps)
     elif t_end is not None:
@@ -108,43 +141,109 @@ SOD_LEFT = (1.0, 0.0, 1.0)
 SOD_RIGHT = (0.125, 0.0, 0.1)
 
 
-def sod_lab(n_left=320, gamma=1.4, eta=2.0, alpha=1.0, beta=1.0, eps=0.1, sound_speed="manual",
-            kernel="cubic", integrator="leapfrog", neighbours="cell", dt=0.005, n_steps=40,
-            t_end=None, cfl=None, snapshot_every=0, variable_h=False):
-    """The manual's Table 1 with Monaghan viscosity (alpha = beta = 1, varphi = 0.1 h_ij).
+# --- the scenes: one defaults dict each, built by one factory ---------------------------
+# The order of the keys is the order ``make_scene`` lists the known parameters in.
 
-    The constant smoothing length is Eqn. (10) on the coarser (right) side,
-    h = eta * dx_R, with eta = 2 (h = 0.015 m): with the manual's fixed dt = 0.005
-    and viscosity on, eta = 1.3 and 1.5 go unstable within 10 steps (the viscous
-    time-step limit h / (c + 1.2 (alpha c + beta max|phi|)) falls below dt), eta = 2
-    runs cleanly. Smaller eta needs a smaller dt or ``cfl=0.3``.
+#: the artificial-viscosity settings of the viscous tubes (Monaghan, varphi = eps h_ij)
+_VISCOSITY_DEFAULTS = {"alpha": 1.0, "beta": 1.0, "eps": 0.1}
+
+#: the numerical settings every shock-tube scene has
+_NUMERICS_DEFAULTS = {"sound_speed": "manual", "kernel": "cubic", "integrator": "leapfrog",
+                      "neighbours": "cell", "dt": 0.005, "n_steps": 40, "t_end": None, "cfl": None,
+                      "snapshot_every": 0, "variable_h": False}
+
+#: settings of ``sod-lab`` and their defaults
+SOD_LAB_DEFAULTS = {"n_left": 320, "gamma": 1.4, "eta": 2.0, **_VISCOSITY_DEFAULTS, **_NUMERICS_DEFAULTS}
+
+#: settings of ``sod-lab-inviscid`` and their defaults (no viscosity parameters)
+SOD_LAB_INVISCID_DEFAULTS = {"n_left": 320, "gamma": 1.4, "eta": 2.0, **_NUMERICS_DEFAULTS}
+
+#: settings of ``sod`` and their defaults
+SOD_DEFAULTS = {"n_left": 320, "gamma": 1.4, "eta": 1.3, **_VISCOSITY_DEFAULTS, **_NUMERICS_DEFAULTS}
+
+
+def _annotation(default: object) -> str:
+    """The type a setting takes, read off its default (None: an optional number)."""
+    return "float | None" if default is None else type(default).__name__
+
+
+def _parameters_section(defaults: dict[str, object]) -> str:
+    """A numpydoc Parameters/Returns section listing ``defaults``."""
+    lines = ["Each setting is the :func:`shock_tube` parameter of that name.", "",
+             "Parameters", "----------"]
+    lines += [f"{key} : {_annotation(default)}, default {default!r}" for key, default in defaults.items()]
+    return "\n".join([*lines, "", "Returns", "-------", "Scene", "    The scene, ready for ``run``."])
+
+
+def _tube_scene(name: str, left: tuple[float, float, float], right: tuple[float, float, float],
+                defaults: dict[str, object], *, viscosity: bool, description: str,
+                summary: str) -> Callable[..., Scene]:
+    """A scene factory: :func:`shock_tube` with the states, name and viscosity switch fixed.
+
+    The factory takes exactly the settings in ``defaults`` (its signature, read by
+    the scene registry, lists them with their defaults) and refuses any other
+    keyword with a TypeError, as a plain function would.
+
+    Parameters
+    ----------
+    name : str
+        Scene name (``python -m sphcourse run NAME``); the factory's Python name is
+        ``name`` with ``-`` replaced by ``_``.
+    left, right : tuple of float
+        The (rho, u, p) states either side of the membrane.
+    defaults : dict
+        Setting name -> default value, passed on to :func:`shock_tube`.
+    viscosity : bool
+        Whether the tube has Monaghan viscosity.
+    description, summary : str
+        The scene's one-line description, and the docstring's text above the
+        generated parameter list.
+
+    Returns
+    -------
+    callable
+        ``factory(**settings) -> Scene``.
     """
-    return shock_tube(TABLE1_LEFT, TABLE1_RIGHT, n_left=n_left, gamma=gamma, eta=eta,
-                      viscosity=True, alpha=alpha, beta=beta, eps=eps, sound_speed=sound_speed,
-                      kernel=kernel, integrator=integrator, neighbours=neighbours, dt=dt,
-                      n_steps=n_steps, t_end=t_end, cfl=cfl, name="sod-lab",
-                      snapshot_every=snapshot_every, variable_h=variable_h,
-                      description="manual Table 1: 320+80 particles, dt=0.005 x 40, viscosity on")
+    py_name = name.replace("-", "_")
+    signature = inspect.Signature(
+        [inspect.Parameter(key, inspect.Parameter.POSITIONAL_OR_KEYWORD, default=default,
+                           annotation=_annotation(default)) for key, default in defaults.items()],
+        return_annotation="Scene")
+
+    def factory(*args: object, **settings: object) -> Scene:
+        try:
+            bound = signature.bind(*args, **settings)
+        except TypeError as exc:
+            raise TypeError(f"{py_name}() {exc}") from None
+        bound.apply_defaults()
+        return shock_tube(left, right, viscosity=viscosity, name=name, description=description,
+                          **bound.arguments)
+
+    factory.__name__ = factory.__qualname__ = py_name
+    factory.__module__ = __name__
+    factory.__signature__ = signature
+    factory.__doc__ = summary.rstrip() + "\n\n" + _parameters_section(defaults)
+    return factory
 
 
-def sod_lab_inviscid(n_left=320, gamma=1.4, eta=2.0, sound_speed="manual", kernel="cubic",
-                     integrator="leapfrog", neighbours="cell", dt=0.005, n_steps=40, t_end=None,
-                     cfl=None, snapshot_every=0, variable_h=False):
-    """The manual's Table 1 with Pi = 0: the unphysical oscillations."""
-    return shock_tube(TABLE1_LEFT, TABLE1_RIGHT, n_left=n_left, gamma=gamma, eta=eta,
-                      viscosity=False, sound_speed=sound_speed, kernel=kernel, integrator=integrator,
-                      neighbours=neighbours, dt=dt, n_steps=n_steps, t_end=t_end, cfl=cfl,
-                      name="sod-lab-inviscid", snapshot_every=snapshot_every, variable_h=variable_h,
-                      description="manual Table 1 without artificial viscosity (Pi = 0)")
+sod_lab = _tube_scene(
+    "sod-lab", TABLE1_LEFT, TABLE1_RIGHT, SOD_LAB_DEFAULTS, viscosity=True,
+    description="manual Table 1: 320+80 particles, dt=0.005 x 40, viscosity on",
+    summary="""The manual's Table 1 with Monaghan viscosity (alpha = beta = 1, varphi = 0.1 h_ij).
 
+The constant smoothing length is Eqn. (10) on the coarser (right) side,
+h = eta * dx_R, with eta = 2 (h = 0.015 m): with the manual's fixed dt = 0.005
+and viscosity on, eta = 1.3 and 1.5 go unstable within 10 steps (the viscous
+time-step limit h / (c + 1.2 (alpha c + beta max|phi|)) falls below dt), eta = 2
+runs cleanly. Smaller eta needs a smaller dt or ``cfl=0.3``.
+""")
 
-def sod(n_left=320, gamma=1.4, eta=1.3, alpha=1.0, beta=1.0, eps=0.1, sound_speed="manual",
-        kernel="cubic", integrator="leapfrog", neighbours="cell", dt=0.005, n_steps=40,
-        t_end=None, cfl=None, snapshot_every=0, variable_h=False):
-    """Sod's classic states (manual Eqn. 1): rho_R = 0.125, p_R = 0.1, viscosity on."""
-    return shock_tube(SOD_LEFT, SOD_RIGHT, n_left=n_left, gamma=gamma, eta=eta, viscosity=True,
-                      alpha=alpha, beta=beta, eps=eps, sound_speed=sound_speed, kernel=kernel,
-                      integrator=integrator, neighbours=neighbours, dt=dt, n_steps=n_steps,
-                      t_end=t_end, cfl=cfl, name="sod", snapshot_every=snapshot_every,
-                      variable_h=variable_h,
-                      description="classic Sod states of Eqn. (1), equal-mass particles, viscosity on")
+sod_lab_inviscid = _tube_scene(
+    "sod-lab-inviscid", TABLE1_LEFT, TABLE1_RIGHT, SOD_LAB_INVISCID_DEFAULTS, viscosity=False,
+    description="manual Table 1 without artificial viscosity (Pi = 0)",
+    summary="The manual's Table 1 with Pi = 0: the unphysical oscillations.")
+
+sod = _tube_scene(
+    "sod", SOD_LEFT, SOD_RIGHT, SOD_DEFAULTS, viscosity=True,
+    description="classic Sod states of Eqn. (1), equal-mass particles, viscosity on",
+    summary="Sod's classic states (manual Eqn. 1): rho_R = 0.125, p_R = 0.1, viscosity on.")

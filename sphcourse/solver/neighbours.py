@@ -45,7 +45,8 @@ class Pairs(NamedTuple):
         return int(self.i.size)
 
     @property
-    def n_pairs(self):
+    def n_pairs(self) -> int:
+        """Number of pairs (i, j), i < j."""
         return int(self.i.size)
 
 
@@ -286,8 +287,9 @@ def index_type(n):
 
 
 class Neighbours(NamedTuple):
-    """Every neighbour of every particle: ``idx[offsets[i]:offsets[i+1]]`` are the j != i
-    with ``r_ij <= support * (h_i + h_j) / 2``.
+    """Every neighbour of every particle, as compressed lists (CSR).
+
+    ``idx[offsets[i]:offsets[i+1]]`` are the j != i with ``r_ij <= support * (h_i + h_j) / 2``.
 
     The order within a list is deterministic (ascending for the "brute" and "kdtree"
     methods, the cell-list's visiting order for "cell" — on two levels, the visiting order
@@ -307,10 +309,12 @@ class Neighbours(NamedTuple):
     idx: np.ndarray
 
     @property
-    def n_pairs(self):
+    def n_pairs(self) -> int:
+        """Number of pairs: each appears in two lists (symmetric mode)."""
         return int(self.idx.size // 2)
 
-    def counts(self):
+    def counts(self) -> np.ndarray:
+        """Length of each particle's list."""
         return np.diff(self.offsets)
 
 
@@ -356,8 +360,9 @@ def _rows(c, nc, start, t0, t1):
 
 @jit(inline="always")
 def _scan(s, nr, t0, t1, xs, hs, support, gather, rc2, out, p, store):
-    """Neighbours of sorted particle s among the runs: with ``store`` their sorted positions
-    go to out[p], out[p+1], ...; returns p plus their number.
+    """Neighbours of sorted particle s among the runs; returns p plus their number.
+
+    With ``store`` their sorted positions go to out[p], out[p+1], ...
 
     Criterion r <= support (h_s + h_t) / 2, or r <= support h_s when ``gather``; the squared
     distance is summed over the axes in order, as in every other search. ``rc2 > 0`` is the
@@ -395,9 +400,11 @@ def _scan(s, nr, t0, t1, xs, hs, support, gather, rc2, out, p, store):
 
 
 def _prepare_blocks(x, h, order, nc, start, cstart, xs, hs, bound, most):
-    """Per block: copy its particles in cell order (xs[k, s], hs[s]; missing axes stay 0),
-    count its candidates (an upper bound on its list entries) and the most candidates one
-    of its particles has."""
+    """Per block: copy its particles in cell order and count their candidates.
+
+    The copies are xs[k, s], hs[s] (missing axes stay 0); the count of candidates is an
+    upper bound on the block's list entries; ``most`` is the most one particle has.
+    """
     d = x.shape[1]
     for b in prange(cstart.size - 1):
         for s in range(start[cstart[b]], start[cstart[b + 1]]):
@@ -472,8 +479,10 @@ def _count_block(b, xs, hs, nc, start, support, gather, rc2, cstart, cnt):
 
 def _fill_blocks(xs, hs, nc, start, support, gather, rc2, cstart, which, cap, buf, pos, cnt,
                  over):
-    """Lists of the particles of blocks ``which[k]`` into buf[cap[k]:cap[k+1]]; over[k] is
-    set (and the block left unfinished) if its stretch is too small."""
+    """Lists of the particles of blocks ``which[k]`` into buf[cap[k]:cap[k+1]].
+
+    over[k] is set (and the block left unfinished) if its stretch is too small.
+    """
     for k in prange(which.size):
         over[k] = not _fill_block(which[k], cap[k], cap[k + 1], xs, hs, nc, start, support,
                                   gather, rc2, cstart, buf, pos, cnt)
@@ -486,8 +495,10 @@ def _count_blocks(xs, hs, nc, start, support, gather, rc2, cstart, which, cnt):
 
 
 def _assemble(order, pos, cnt, redone, buf, buf2, offsets, idx):
-    """Copy every list from its block's buffer to its place in particle order, turning sorted
-    positions into particle indices."""
+    """Copy every list from its block's buffer to its place in particle order.
+
+    Sorted positions become particle indices on the way.
+    """
     for s in prange(order.size):
         src = buf2 if redone[s] else buf
         q = pos[s]
@@ -654,9 +665,10 @@ def _axis_cells(v, r, lo, side, n):
 @jit(inline="always")
 def _big_scan(q, big, x, h, is_big, lo, side, nc, start, order, support, gather, a, b, p,
               store):
-    """List entries (a[p], b[p]), (a[p+1], b[p+1]), ... — b in the list of a — of the pairs
-    of big particle J = big[q], from the cells within support * h_J of it (with ``store``;
-    else only counted); returns p plus their number.
+    """List entries of the pairs of big particle J = big[q]; returns p plus their number.
+
+    The entries (a[p], b[p]), (a[p+1], b[p+1]), ... (b in the list of a) come from the
+    cells within support * h_J of it; with ``store`` they are written, else only counted.
 
     Symmetric: a pair of two big particles is taken by the one with the larger h (ties: the
     smaller index), whose search surely holds it; a pair enters both lists. Gather: J sees k
@@ -734,8 +746,10 @@ _big_fill_serial, _big_fill_parallel = serial_and_parallel(_big_fill)
 
 @jit
 def _group_entries(n, ea, eb):
-    """The entries grouped by list (a stable counting sort), each list in ascending order:
-    the partners of particle i are out[e_off[i]:e_off[i+1]]."""
+    """The entries grouped by list (a stable counting sort), each list in ascending order.
+
+    The partners of particle i are out[e_off[i]:e_off[i+1]].
+    """
     e_off = np.zeros(n + 1, np.int64)
     for k in range(ea.size):
         e_off[ea[k] + 1] += 1
@@ -757,8 +771,11 @@ def _group_entries(n, ea, eb):
 
 
 def _merge_lists(sub_of, normal, sub_off, sub_idx, e_off, eb, offsets, idx):
-    """Per particle: its list among the normal particles (sub_of[i] >= 0: its place in the
-    subset), as particle indices, then its big partners eb[e_off[i]:e_off[i+1]]."""
+    """Per particle: its list among the normal particles, then its big partners.
+
+    sub_of[i] >= 0 is its place in the subset; the list is written as particle indices,
+    followed by eb[e_off[i]:e_off[i+1]].
+    """
     for i in prange(offsets.size - 1):
         o = offsets[i]
         s = sub_of[i]
@@ -827,7 +844,6 @@ def _pairs_to_lists(n, pi, pj, x, h, support, gather):
 
     With ``gather``, j is in the list of i if r_ij <= support h_i (not symmetric).
     """
-    d = x.shape[1]
     keep_i = np.zeros(pi.size, np.bool_)     # j enters the list of i
     keep_j = np.zeros(pi.size, np.bool_)     # i enters the list of j
     counts = np.zeros(n, np.int64)
@@ -867,8 +883,10 @@ def _pairs_to_lists(n, pi, pj, x, h, support, gather):
 
 @jit(inline="always")
 def chunk_rows(off, ch, chunk):
-    """Work item ``ch`` of a parallel loop over CSR lists: particles [i0, i1) and the
-    longest of their lists (at least 1), to size the item's scratch arrays once."""
+    """Work item ``ch`` of a parallel loop over CSR lists: particles [i0, i1) and their longest list.
+
+    The longest list (at least 1) sizes the item's scratch arrays once.
+    """
     n = off.size - 1
     i0 = ch * chunk
     i1 = min(n, i0 + chunk)
