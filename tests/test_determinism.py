@@ -63,7 +63,23 @@ planet = make_planet(2000, method="lattice")
 assert planet.n >= PARALLEL_MIN_N
 res = run(planet_scene(planet, "threads", "thread count", t_end=0.3, gravity=gravity))
 np.savez(out, **{k: v for k, v in res.state.items()}, E=res.history["E_total"], dts=res.dts)
-print(json.dumps({"threads": numba.get_num_threads(), "n": planet.n, "steps": res.steps}))
+
+
+@numba.njit(parallel=True, cache=False)
+def probe(n):                      # which threads a prange really runs on
+    ids = np.empty(n, np.int64)
+    work = np.empty(n)
+    for i in numba.prange(n):
+        acc = 0.0
+        for k in range(20000):         # enough work per item that every thread gets some
+            acc += np.sqrt(k + i)
+        work[i] = acc
+        ids[i] = numba.get_thread_id()
+    return ids, work
+
+
+used = max(len(set(probe(64)[0].tolist())) for _ in range(5))
+print(json.dumps({"threads": numba.get_num_threads(), "used": used, "n": planet.n, "steps": res.steps}))
 """
 
 
@@ -74,11 +90,12 @@ def run_with_threads(threads, gravity, path):
     assert res.returncode == 0, res.stderr
     info = json.loads(res.stdout.strip().splitlines()[-1])
     assert info["threads"] == threads and info["n"] >= 2000
+    assert info["used"] == threads, f"asked for {threads} threads, a prange ran on {info['used']}"
     return dict(np.load(path)), info
 
 
 @pytest.mark.parametrize("gravity", ["brute", "tree"])
-def test_one_and_two_threads_agree(tmp_path, gravity):
+def test_one_and_two_threads_agree(tmp_path, gravity, two_threads):
     """A 2000-particle planet (parallel kernels from N = 2000) with SPH and self-gravity:
     1 and 2 numba threads agree to 1e-12 relative (measured: bit-identical)."""
     one, info1 = run_with_threads(1, gravity, tmp_path / "one.npz")

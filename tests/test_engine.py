@@ -4,6 +4,7 @@ import sys
 
 import numpy as np
 import pytest
+from threadcheck import need_two_threads, threads_used
 
 from sphcourse.scenes import make_scene
 from sphcourse.solver.effects import EFFECTS, effect_class, make_effect
@@ -284,55 +285,6 @@ def test_state_check_matches_numpy_on_special_values(parallel, floor):
                 assert check(a, floor) == expect, (n, where, val)
 
 
-def _threads_used(n_threads):
-    """Set numba to ``n_threads`` threads; how many distinct threads a prange then runs on.
-
-    The largest count of a few tries: a work-stealing threading layer (tbb) may let one
-    thread take every item of a single short loop.
-    """
-    import numba
-
-    numba.set_num_threads(n_threads)
-    assert numba.get_num_threads() == n_threads
-    seen = 0
-    for _ in range(5):
-        ids, _work = _thread_ids(64)
-        seen = max(seen, len(set(ids.tolist())))
-        if seen >= n_threads:
-            break
-    return seen
-
-
-def _make_thread_probe():
-    import numba
-
-    @numba.njit(parallel=True, cache=False)
-    def probe(n):
-        ids = np.empty(n, np.int64)
-        work = np.empty(n)
-        for i in numba.prange(n):
-            acc = 0.0
-            for k in range(20000):             # enough work per item that every thread gets some
-                acc += np.sqrt(k + i)
-            work[i] = acc
-            ids[i] = numba.get_thread_id()
-        return ids, work
-    return probe
-
-
-_thread_ids = _make_thread_probe()
-
-
-def _need_two_threads():
-    import numba
-
-    if numba.config.DISABLE_JIT:
-        pytest.skip("NUMBA_DISABLE_JIT=1: prange runs serially, there is no second thread to compare")
-    if numba.config.NUMBA_NUM_THREADS < 2:
-        pytest.skip(f"numba has {numba.config.NUMBA_NUM_THREADS} thread (a 1-core runner?): "
-                    "1 and 2 threads cannot be compared")
-
-
 @pytest.mark.parametrize("d", [1, 2, 3])
 def test_conserved_sums_match_fsum_and_not_the_thread_count(d):
     """The run's totals (grouped, compensated, blockwise) agree with math.fsum of the same
@@ -344,7 +296,7 @@ def test_conserved_sums_match_fsum_and_not_the_thread_count(d):
 
     from sphcourse.solver.engine import _BOOK_BLOCK, _conserved_sums_parallel, _conserved_sums_serial
 
-    _need_two_threads()
+    need_two_threads()
 
     rng = np.random.default_rng(d)
     n = 20011
@@ -369,7 +321,7 @@ def test_conserved_sums_match_fsum_and_not_the_thread_count(d):
     threads = numba.get_num_threads()
     try:
         for nt in sorted({1, 2, threads}):
-            assert _threads_used(nt) == nt, f"asked for {nt} threads, a prange ran on a different number"
+            assert threads_used(nt) == nt, f"asked for {nt} threads, a prange ran on a different number"
             assert np.array_equal(_conserved_sums_parallel(m, x, v, e, phi, True, True), got)
     finally:
         numba.set_num_threads(threads)

@@ -19,11 +19,11 @@ Tolerances (measured values in brackets, on the development machine):
 """
 import math
 
-import numba
 import numpy as np
 import pytest
 from scipy.integrate import quad
 from scipy.spatial import cKDTree
+from threadcheck import threads_used
 
 from sphcourse.solver import gravity as grav
 from sphcourse.solver.gravity import (
@@ -215,16 +215,12 @@ def test_serial_and_parallel_brute_are_bitwise_identical():
 
 
 @pytest.mark.parametrize("method", sorted(GRAVITY_METHODS))
-def test_result_independent_of_thread_count(method):
+def test_result_independent_of_thread_count(method, two_threads):
     x, m, h = plummer(6000, seed=5)          # above every parallel threshold
-    saved = numba.get_num_threads()
-    try:
-        res = []
-        for threads in (1, numba.config.NUMBA_NUM_THREADS):
-            numba.set_num_threads(threads)
-            res.append(gravity(x, m, h, G=1.0, method=method))
-    finally:
-        numba.set_num_threads(saved)
+    res = []
+    for threads in (1, 2):
+        assert threads_used(threads) == threads
+        res.append(gravity(x, m, h, G=1.0, method=method))
     assert np.array_equal(res[0][0], res[1][0]) and np.array_equal(res[0][1], res[1][1])
 
 

@@ -1,6 +1,7 @@
 """Every neighbour search in the registry returns exactly the brute-force pairs."""
 import numpy as np
 import pytest
+from threadcheck import threads_used
 
 from sphcourse.solver.neighbours import SEARCHES, _bin_particles, as_positions, brute_pairs, find_pairs
 
@@ -95,10 +96,9 @@ def as_list_sets(nbrs):
 
 @pytest.mark.parametrize("dim", (1, 2, 3))
 @pytest.mark.parametrize("gather", (False, True))
-def test_cell_lists_match_brute_force_lists_in_parallel(dim, gather):
+def test_cell_lists_match_brute_force_lists_in_parallel(dim, gather, two_threads):
     """Above the parallel threshold, variable h: the same neighbour sets as the brute-force
     lists, each list without duplicates, and the same arrays for 1 thread and all threads."""
-    import numba
 
     from sphcourse.solver._jit import PARALLEL_MIN_N
     from sphcourse.solver.neighbours import neighbour_lists
@@ -107,16 +107,13 @@ def test_cell_lists_match_brute_force_lists_in_parallel(dim, gather):
     n = PARALLEL_MIN_N + 500
     x = rng.uniform(0, 1, (n, dim))
     h = rng.uniform(0.6, 1.4, n) * 1.2 / n ** (1 / dim)
+    assert threads_used(2) == 2
     cell = neighbour_lists(x, h, 2.0, "cell", gather)
     ref = neighbour_lists(x, h, 2.0, "brute", gather)
     assert np.array_equal(cell.offsets, ref.offsets)
     assert as_list_sets(cell) == as_list_sets(ref)
-    saved = numba.get_num_threads()
-    try:
-        numba.set_num_threads(1)
-        one = neighbour_lists(x, h, 2.0, "cell", gather)
-    finally:
-        numba.set_num_threads(saved)
+    assert threads_used(1) == 1
+    one = neighbour_lists(x, h, 2.0, "cell", gather)
     assert np.array_equal(one.offsets, cell.offsets) and np.array_equal(one.idx, cell.idx)
 
 
@@ -155,10 +152,9 @@ def spread_h_distribution(dim, n_blob, n_out, seed):
 
 @pytest.mark.parametrize("dim, n_blob, n_out", [(1, 3000, 40), (2, 3000, 40), (3, 3000, 40)])
 @pytest.mark.parametrize("gather", (False, True))
-def test_cell_lists_with_a_wide_spread_of_h_are_exact(dim, n_blob, n_out, gather):
+def test_cell_lists_with_a_wide_spread_of_h_are_exact(dim, n_blob, n_out, gather, two_threads):
     """A few particles with much larger h: the two-level cell search gives the brute-force
     neighbour sets (symmetric lists in symmetric mode), the same arrays for 1 and 2 threads."""
-    import numba
 
     from sphcourse.solver.neighbours import _h_cut, neighbour_lists
 
@@ -175,14 +171,10 @@ def test_cell_lists_with_a_wide_spread_of_h_are_exact(dim, n_blob, n_out, gather
         assert sum(len(sets[j]) for j in big) > 0              # the big particles have partners
         if not gather:
             assert all(i in sets[j] for i in range(len(sets)) for j in sets[i])
-        saved = numba.get_num_threads()
         lists = {}
-        try:
-            for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
-                numba.set_num_threads(threads)
-                lists[threads] = neighbour_lists(x, hh, 2.0, "cell", gather)
-        finally:
-            numba.set_num_threads(saved)
+        for threads in (1, 2):
+            assert threads_used(threads) == threads
+            lists[threads] = neighbour_lists(x, hh, 2.0, "cell", gather)
         for one in lists.values():
             assert np.array_equal(one.offsets, cell.offsets) and np.array_equal(one.idx, cell.idx)
 

@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 from scipy.optimize import brentq
+from threadcheck import threads_used
 
 from sphcourse.solver.effects.density import density_and_h
 from sphcourse.solver.engine import Particles, Scene, TimeControl, run
@@ -87,7 +88,7 @@ def _effects(x, v, m, h, e, nbrs, kernel, dim):
 
 
 @pytest.mark.parametrize("uniform_h", (True, False))
-def test_parallel_effects_do_not_depend_on_the_thread_count(uniform_h):
+def test_parallel_effects_do_not_depend_on_the_thread_count(uniform_h, two_threads):
     """Above the parallel threshold: 1 thread, all threads and the serial kernels give the same
     bits (every particle gathers its own sums in a fixed order). The lists carry a skin, so
     pairs outside the kernel support are in them and must add nothing."""
@@ -107,13 +108,11 @@ def test_parallel_effects_do_not_depend_on_the_thread_count(uniform_h):
     e = rng.uniform(1, 2, n)
     kern = get_kernel("cubic")
     nbrs = neighbour_lists(x, h * 1.2, kern.support)
+    assert threads_used(2) == 2
     ref = _effects(x, v, m, h, e, nbrs, kern, 3)
-    saved = numba.get_num_threads()
-    try:
-        numba.set_num_threads(1)
-        one = _effects(x, v, m, h, e, nbrs, kern, 3)
-    finally:
-        numba.set_num_threads(saved)
+    assert threads_used(1) == 1
+    one = _effects(x, v, m, h, e, nbrs, kern, 3)
+    numba.set_num_threads(2)
     # the serial twins of the parallel kernels (used below PARALLEL_MIN_N)
     swaps = [(density, "_density_parallel", "_density_serial"),
              (pressure, "_pressure_parallel", "_pressure_serial"),
