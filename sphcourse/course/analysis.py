@@ -1,13 +1,21 @@
 """Comparing a run with its reference solution: L1 errors and an oscillation measure."""
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from sphcourse.solver.engine import RunResult
 
 __all__ = ["profiles", "l1_errors", "oscillation_measure", "body_measures", "body_history",
            "bound_mass_fraction", "spin_angular_momentum"]
 
 
-def profiles(result, snapshot=None):
+def profiles(result: RunResult, snapshot: dict | None = None) -> dict:
     """1-D profiles sorted by x: dict of x, rho, v, p, e (and t).
 
     The final state of ``result``, or ``snapshot`` (an entry of ``result.snapshots``).
@@ -31,7 +39,8 @@ def _window(result, window, snapshot=None):
     return {k: v[sel] for k, v in prof.items()}, t
 
 
-def l1_errors(result, window=None, snapshot=None):
+def l1_errors(result: RunResult, window: tuple[float, float] | None = None,
+              snapshot: dict | None = None) -> dict[str, float] | None:
     r"""L1 errors of rho, v, p, e against the scene's exact solution.
 
     :math:`L_1(q) = \frac{1}{N_w}\sum_{i \in w} |q_i - q_\mathrm{exact}(x_i, t)|`, the mean
@@ -47,7 +56,8 @@ def l1_errors(result, window=None, snapshot=None):
     return {k: float(np.mean(np.abs(w[k] - ref[k]))) for k in ref if k in w}
 
 
-def oscillation_measure(result, field="v", window=None, snapshot=None):
+def oscillation_measure(result: RunResult, field: str = "v", window: tuple[float, float] | None = None,
+                        snapshot: dict | None = None) -> float:
     r"""Excess total variation of a profile over the exact one, relative.
 
     .. math::
@@ -67,7 +77,7 @@ def oscillation_measure(result, field="v", window=None, snapshot=None):
     return (tv - tv_e) / tv_e
 
 
-def body_measures(state, m=None):
+def body_measures(state: dict, m: ArrayLike | None = None) -> dict:
     """Size and central density of a self-gravitating body (a planet).
 
     Returns a dict with the radius holding 50 % and 90 % of the mass around the
@@ -88,7 +98,7 @@ def body_measures(state, m=None):
             "com": com}
 
 
-def body_history(snapshots, m):
+def body_history(snapshots: Sequence[dict], m: ArrayLike) -> dict[str, np.ndarray]:
     """:func:`body_measures` of every snapshot (masses ``m``).
 
     Returns a dict of arrays ``t``, ``r50``, ``r90``, ``rho_core``.
@@ -99,7 +109,7 @@ def body_history(snapshots, m):
     return out
 
 
-def bound_mass_fraction(state):
+def bound_mass_fraction(state: dict) -> float:
     """Fraction of the mass bound to the system: specific energy ½|v - V|² + φ + e < 0.
 
     ``V`` is the centre-of-mass velocity; ``phi`` (the softened gravitational
@@ -115,7 +125,7 @@ def bound_mass_fraction(state):
     return float(m[spec < 0].sum() / m.sum())
 
 
-def spin_angular_momentum(x, v, m, axis=2):
+def spin_angular_momentum(x: np.ndarray, v: np.ndarray, m: np.ndarray, axis: int = 2) -> float:
     """Spin angular momentum of a body about its own centre of mass, component ``axis`` (kg m² s⁻¹).
 
     ``sum_i m_i [(x_i - X) x (v_i - V)]``: what a planet spun up by v = omega x r

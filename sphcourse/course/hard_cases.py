@@ -50,8 +50,10 @@ import math
 import os
 import pickle
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -66,6 +68,12 @@ from sphcourse.solver.engine import (
     TimeControl,
     run,
 )
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from numpy.typing import ArrayLike
+
+    from sphcourse.exact.riemann import RiemannSolution
 
 __all__ = ["StressResult", "PHYSICAL_CHECKS", "RIEMANN_CASES", "riemann_case", "riemann_exact", "sedov_blast",
            "close_encounter", "planet_collision", "isolated_planet", "clean_stop",
@@ -159,7 +167,7 @@ def _max_energy_error(history):
     return float(np.max(np.abs(E - E[0])) / abs(E[0]))
 
 
-def pressure_effects(energy_form="symmetric"):
+def pressure_effects(energy_form: str = "symmetric") -> list[tuple[str, dict]]:
     """The pressure force with the energy equation in the manual's symmetric or the asymmetric form.
 
     Returns a list of effect declarations for a :class:`~sphcourse.solver.engine.Scene`:
@@ -292,7 +300,7 @@ def riemann_case(name: str, n_left: int | None = None, cfl: float = 0.3, gamma: 
               "variable_h": spec.variable_h, "cfl": cfl})
 
 
-def riemann_exact(result, x):
+def riemann_exact(result: StressResult, x: ArrayLike) -> RiemannSolution:
     """The exact solution of a :func:`riemann_case` result at positions ``x`` and its final time."""
     from sphcourse.exact.riemann import exact_solution
 
@@ -700,7 +708,7 @@ def isolated_planet(n: int = 300, t_end: float = 30.0, relax_time: float = 5.0, 
 
 
 # --- a clean stop --------------------------------------------------------------------------------
-def clean_stop(factor=10.0, n_steps=20):
+def clean_stop(factor: float = 10.0, n_steps: int = 20) -> dict:
     r"""Run the manual's Sod set-up (Table 1) with a fixed step ``factor`` times its CFL limit.
 
     The CFL limit is :math:`h/v_\mathrm{sig}` of the initial state, with
@@ -744,7 +752,7 @@ def _cache_dir():
     return Path(os.environ.get("SPHCOURSE_CACHE", Path.home() / ".cache" / "sphcourse")) / "stress"
 
 
-def cached(case, cache=True, **params):
+def cached(case: str, cache: bool = True, **params: Any) -> StressResult:
     """Run hard case ``case`` (a key of :data:`CASES`) with ``params``, through a disk cache.
 
     The cache (``$SPHCOURSE_CACHE/stress`` or ``~/.cache/sphcourse/stress``) is keyed
@@ -816,7 +824,8 @@ def plot_riemann(result: StressResult, axes=None, title: str | None = None):
     return axes
 
 
-def plot_sedov(result, axes=None):
+def plot_sedov(result: StressResult,
+               axes: np.ndarray | Sequence[Axes] | None = None) -> np.ndarray | Sequence[Axes]:
     """Shock radius against time, and the final radial density, against the Sedov–Taylor solution."""
     import matplotlib.pyplot as plt
 
@@ -848,7 +857,8 @@ def plot_sedov(result, axes=None):
     return axes
 
 
-def plot_encounter(result, uncapped=None, axes=None):
+def plot_encounter(result: StressResult, uncapped: StressResult | None = None,
+                   axes: np.ndarray | Sequence[Axes] | None = None) -> np.ndarray | Sequence[Axes]:
     """Separation, largest acceleration and energy error against time (optionally an uncapped run too).
 
     Time is counted from the closest approach of each run.

@@ -1,9 +1,18 @@
 """Figures shared by the notebooks and the command line."""
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from sphcourse.course.analysis import profiles
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from sphcourse.solver.engine import RunResult
 
 __all__ = ["plot_profiles"]
 
@@ -15,7 +24,9 @@ LABELS = {
 }
 
 
-def plot_profiles(results, labels=None, exact=True, axes=None, xlim=(-0.4, 0.4), style=None):
+def plot_profiles(results: RunResult | Sequence[RunResult], labels: Sequence[str] | None = None,
+                  exact: bool = True, axes: np.ndarray | Sequence[Axes] | None = None,
+                  xlim: tuple[float, float] = (-0.4, 0.4), style: dict | None = None) -> Figure:
     """The manual's Figure 3: density, velocity, pressure and internal energy against x.
 
     Parameters
@@ -76,7 +87,7 @@ def plot_profiles(results, labels=None, exact=True, axes=None, xlim=(-0.4, 0.4),
     return fig
 
 
-def plot_radial(result, ax=None):
+def plot_radial(result: RunResult, ax: Axes | None = None) -> Figure:
     """Density against radius for a 3-D body (with the n = 1 polytrope for reference)."""
     import matplotlib.pyplot as plt
 
@@ -101,7 +112,9 @@ def plot_radial(result, ax=None):
     return ax.figure
 
 
-def collision_geometry(M, R, v_rel, impact_parameter, separation=1.5, t_max=None, n=600):
+def collision_geometry(M: float, R: float, v_rel: float, impact_parameter: float, separation: float = 1.5,
+                       t_max: float | None = None,
+                       n: int = 600) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
     r"""Point-mass paths of two equal planets sent at each other (the collision scene's set-up).
 
     The centres start ``separation`` (2R) apart along x, offset by
@@ -142,8 +155,9 @@ def collision_geometry(M, R, v_rel, impact_parameter, separation=1.5, t_max=None
     return t, -0.5 * rel, 0.5 * rel, bool(sol.t_events[0].size)
 
 
-def plot_collision_geometry(M, R, v_rel, impact_parameter, separation=1.5, ax=None,
-                            length_unit=7.1492e7, length_label="$R_J$"):
+def plot_collision_geometry(M: float, R: float, v_rel: float, impact_parameter: float,
+                            separation: float = 1.5, ax: Axes | None = None,
+                            length_unit: float = 7.1492e7, length_label: str = "$R_J$") -> Axes:
     """Draw the start of a collision: both planets, their velocities and point-mass paths to contact."""
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle

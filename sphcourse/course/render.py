@@ -27,13 +27,25 @@ The compiled kernels deposit particle by particle; :func:`column_density_numpy` 
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from sphcourse.solver._jit import jit
 from sphcourse.solver.kernels import _shape, compiled_id, get_kernel
+
+if TYPE_CHECKING:
+    import os
+
+    from matplotlib.animation import FuncAnimation
+    from matplotlib.axes import Axes
+    from matplotlib.image import AxesImage
+    from numpy.typing import ArrayLike
+
+    from sphcourse.solver.kernels import Kernel
 
 __all__ = ["Image", "projected_kernel", "column_density", "slice_density",
            "column_density_numpy", "slice_density_numpy", "plot_image", "render_pair",
@@ -75,7 +87,7 @@ class Image:
         x0, x1, y0, y1 = self.extent
         return (x1 - x0) / nx * (y1 - y0) / ny
 
-    def total(self):
+    def total(self) -> float:
         """Sum of data × pixel area: the mass in the image for a column density."""
         return float(self.data.sum() * self.pixel_area)
 
@@ -99,7 +111,7 @@ def _table(kernel_name):
     return q, F
 
 
-def projected_kernel(q, kernel="cubic"):
+def projected_kernel(q: ArrayLike, kernel: str | Kernel = "cubic") -> np.ndarray:
     r"""The projected (line-of-sight integrated) kernel :math:`F(q)`.
 
     :math:`F(q) = \int \sigma_3 f(\sqrt{q^2+s^2})\,ds`, so that a particle of mass
@@ -237,8 +249,9 @@ def _slice(xa, xb, xc, m, h, kernel_id, sigma, support, z0, x0, y0, dx, dy, nx, 
                     out[k, i] += scale * _shape(kernel_id, 3, q)
 
 
-def column_density(x, m, h, kernel="cubic", axis="z", extent=None, resolution=256,
-                   exact_mass=True):
+def column_density(x: ArrayLike, m: ArrayLike, h: ArrayLike, kernel: str | Kernel = "cubic", axis: str = "z",
+                   extent: tuple[float, float, float, float] | None = None,
+                   resolution: int | tuple[int, int] = 256, exact_mass: bool = True) -> Image:
     r"""Column density :math:`\Sigma = \int\rho\,dz` of 3-D particles on a pixel grid.
 
     Each particle adds :math:`m_j F(R/h_j)/h_j^2` (see :func:`projected_kernel`) at
@@ -283,7 +296,9 @@ def column_density(x, m, h, kernel="cubic", axis="z", extent=None, resolution=25
     return Image(out, extent, names, "column density", "kg m^-2")
 
 
-def slice_density(x, m, h, kernel="cubic", axis="z", at=0.0, extent=None, resolution=256):
+def slice_density(x: ArrayLike, m: ArrayLike, h: ArrayLike, kernel: str | Kernel = "cubic", axis: str = "z",
+                  at: float = 0.0, extent: tuple[float, float, float, float] | None = None,
+                  resolution: int | tuple[int, int] = 256) -> Image:
     r"""SPH density :math:`\rho(\mathbf r) = \sum_j m_j W(|\mathbf r-\mathbf r_j|, h_j)` on a plane.
 
     The plane is perpendicular to ``axis`` at coordinate ``at`` (the mid-plane of a
@@ -322,7 +337,9 @@ def _pixel_centres(extent, nx, ny):
     return px, py
 
 
-def column_density_numpy(x, m, h, kernel="cubic", axis="z", extent=None, resolution=64):
+def column_density_numpy(x: ArrayLike, m: ArrayLike, h: ArrayLike, kernel: str | Kernel = "cubic",
+                         axis: str = "z", extent: tuple[float, float, float, float] | None = None,
+                         resolution: int | tuple[int, int] = 64) -> Image:
     """Broadcasting twin of :func:`column_density` with ``exact_mass=False``.
 
     Builds the (pixels × particles) distance array at once, so it is for small
@@ -338,7 +355,10 @@ def column_density_numpy(x, m, h, kernel="cubic", axis="z", extent=None, resolut
     return Image(data, extent, names, "column density", "kg m^-2")
 
 
-def slice_density_numpy(x, m, h, kernel="cubic", axis="z", at=0.0, extent=None, resolution=64):
+def slice_density_numpy(x: ArrayLike, m: ArrayLike, h: ArrayLike, kernel: str | Kernel = "cubic",
+                        axis: str = "z", at: float = 0.0,
+                        extent: tuple[float, float, float, float] | None = None,
+                        resolution: int | tuple[int, int] = 64) -> Image:
     """Broadcasting twin of :func:`slice_density` (the kernel's own numpy twin)."""
     x, m, h = _checked(x, m, h)
     k = get_kernel(kernel)
@@ -353,8 +373,9 @@ def slice_density_numpy(x, m, h, kernel="cubic", axis="z", at=0.0, extent=None, 
 
 # --- figures and movies ------------------------------------------------------------------
 
-def plot_image(image, ax=None, length_unit=1.0, length_label="m", vmin=None, vmax=None,
-               log=True, cmap="inferno", colorbar=True, title=None):
+def plot_image(image: Image, ax: Axes | None = None, length_unit: float = 1.0, length_label: str = "m",
+               vmin: float | None = None, vmax: float | None = None, log: bool = True,
+               cmap: str = "inferno", colorbar: bool = True, title: str | None = None) -> AxesImage:
     """Show an :class:`Image` with labelled axes and a colour bar in its units.
 
     Parameters
@@ -392,8 +413,12 @@ def plot_image(image, ax=None, length_unit=1.0, length_label="m", vmin=None, vma
     return im
 
 
-def render_pair(x, m, h, kernel="cubic", extent=None, resolution=200, length_unit=1.0,
-                length_label="m", axes=None, title=None):
+def render_pair(x: ArrayLike, m: ArrayLike, h: ArrayLike, kernel: str | Kernel = "cubic",
+                extent: tuple[float, float, float, float] | None = None,
+                resolution: int | tuple[int, int] = 200,
+                length_unit: float = 1.0, length_label: str = "m",
+                axes: np.ndarray | Sequence[Axes] | None = None,
+                title: str | None = None) -> tuple[Image, Image]:
     """Column density (line of sight z) and the z = 0 density slice side by side."""
     import matplotlib.pyplot as plt
 
@@ -408,9 +433,12 @@ def render_pair(x, m, h, kernel="cubic", extent=None, resolution=200, length_uni
     return col, sl
 
 
-def animate_snapshots(snapshots, m, kernel="cubic", extent=None, resolution=160, length_unit=1.0,
-                      length_label="m", time_unit=1.0, time_label="s", vmin=None, vmax=None,
-                      title="", h=None, kind="column"):
+def animate_snapshots(snapshots: Sequence[dict], m: ArrayLike, kernel: str | Kernel = "cubic",
+                      extent: tuple[float, float, float, float] | None = None,
+                      resolution: int | tuple[int, int] = 160,
+                      length_unit: float = 1.0, length_label: str = "m", time_unit: float = 1.0,
+                      time_label: str = "s", vmin: float | None = None, vmax: float | None = None,
+                      title: str = "", h: ArrayLike | None = None, kind: str = "column") -> FuncAnimation:
     """A matplotlib animation of the column density (or the z = 0 slice) of each snapshot.
 
     Parameters
@@ -470,7 +498,8 @@ def animate_snapshots(snapshots, m, kernel="cubic", extent=None, resolution=160,
     return FuncAnimation(fig, frame, frames=len(snapshots), blit=False)
 
 
-def save_animation(anim, stem, fps=10, dpi=80):
+def save_animation(anim: FuncAnimation, stem: str | os.PathLike, fps: int = 10,
+                   dpi: int = 80) -> tuple[Path, Path]:
     """Write ``stem.gif`` (Pillow) and ``stem.mp4`` (H.264, yuv420p, ffmpeg from imageio-ffmpeg).
 
     Returns the two paths. The mp4 plays in every browser; the GIF needs no codec.

@@ -21,8 +21,10 @@ import os
 import platform
 import statistics
 import time
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -31,13 +33,16 @@ from sphcourse.scenes import make_scene
 from sphcourse.scenes.initial_conditions import plummer_sphere
 from sphcourse.solver.engine import SimulationUnstable, run
 
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
 __all__ = ["sweep", "Study", "code_version", "pareto_front", "gravity_tradeoff",
            "cached_run", "RunRecord"]
 
 _PACKAGE = Path(__file__).resolve().parent.parent
 
 
-def code_version():
+def code_version() -> str:
     """SHA-256 of every source file of the library (changes whenever the code does)."""
     h = hashlib.sha256()
     for path in sorted(_PACKAGE.rglob("*.py")):
@@ -55,7 +60,7 @@ def _machine():
             "python": platform.python_version()}
 
 
-def pareto_front(times, errors):
+def pareto_front(times: Sequence[float] | np.ndarray, errors: Sequence[float] | np.ndarray) -> list[int]:
     """Indices of the points not beaten in both time and error, sorted by time."""
     order = np.lexsort((np.asarray(errors), np.asarray(times)))
     front, best = [], np.inf
@@ -75,34 +80,34 @@ class Study:
     rows: list = field(default_factory=list)
 
     @property
-    def stable(self):
+    def stable(self) -> list[dict]:
         """Rows of runs that finished (an unstable run has error and time NaN)."""
         return [r for r in self.rows if "unstable" not in r]
 
     @property
-    def times(self):
+    def times(self) -> np.ndarray:
         """Wall-clock times (s) of the stable rows."""
         return np.array([r["wall_time"] for r in self.stable])
 
     @property
-    def errors(self):
+    def errors(self) -> np.ndarray:
         """Errors (the sweep's metric) of the stable rows."""
         return np.array([r["error"] for r in self.stable])
 
-    def pareto(self):
+    def pareto(self) -> list[dict]:
         """Rows on the Pareto front (no other row is both faster and more accurate)."""
         return [self.stable[k] for k in pareto_front(self.times, self.errors)]
 
-    def cheapest(self, target):
+    def cheapest(self, target: float) -> dict | None:
         """The fastest row whose error is <= ``target``, or None."""
         ok = [r for r in self.stable if r["error"] <= target]
         return min(ok, key=lambda r: r["wall_time"]) if ok else None
 
-    def label(self, row):
+    def label(self, row: dict) -> str:
         """The settings of ``row`` as ``key=value, ...``."""
         return ", ".join(f"{k}={v}" for k, v in row["settings"].items())
 
-    def to_markdown(self, columns=None):
+    def to_markdown(self, columns: list[str] | None = None) -> str:
         """A markdown table of all rows: the settings (or ``columns``), error, times and steps."""
         keys = columns or list(self.rows[0]["settings"]) if self.rows else []
         head = "| " + " | ".join(keys + [self.metric, "wall time (s)", "compile (s)", "steps"]) + " |"
@@ -115,7 +120,8 @@ class Study:
             lines.append("| " + " | ".join([str(r["settings"].get(k, "")) for k in keys] + vals) + " |")
         return "\n".join(lines)
 
-    def plot(self, ax=None, label=None, annotate=False, **style):
+    def plot(self, ax: Axes | None = None, label: str | None = None, annotate: bool = False,
+             **style: Any) -> Axes:
         """Error against wall time (log-log), Pareto front as a line."""
         import matplotlib.pyplot as plt
 
@@ -176,8 +182,9 @@ def _measure(scene_name, settings, metric, repeats):
     }
 
 
-def sweep(scene, grid=None, settings=None, base=None, metric="L1(rho)", repeats=3,
-          cache=True, progress=True):
+def sweep(scene: str, grid: dict[str, Sequence] | None = None, settings: Iterable[dict] | None = None,
+          base: dict | None = None, metric: str = "L1(rho)", repeats: int = 3, cache: bool = True,
+          progress: bool = True) -> Study:
     """Run ``scene`` for every setting and return a :class:`Study`.
 
     Parameters
@@ -242,7 +249,8 @@ def sweep(scene, grid=None, settings=None, base=None, metric="L1(rho)", repeats=
 
 
 
-def gravity_tradeoff(n=5000, thetas=(0.2, 0.3, 0.5, 0.7, 0.9), seed=0, softening=0.01, repeats=3):
+def gravity_tradeoff(n: int = 5000, thetas: Iterable[float] = (0.2, 0.3, 0.5, 0.7, 0.9), seed: int = 0,
+                     softening: float = 0.01, repeats: int = 3) -> list[dict]:
     """Force error against wall time for the direct sum and the tree at several opening angles.
 
     A Plummer sphere of ``n`` equal masses (G = 1, total mass 1); the error is the
@@ -301,16 +309,16 @@ class RunRecord:
     from_cache: bool = False
 
     @property
-    def t(self):
+    def t(self) -> float:
         """Time reached (s)."""
         return self.summary["t_final"]
 
     @property
-    def steps(self):
+    def steps(self) -> int:
         """Number of steps taken."""
         return self.summary["steps"]
 
-    def energy_drift(self):
+    def energy_drift(self) -> float:
         """Relative change of the total energy over the run, (E_end - E_0) / |E_0|."""
         e = self.history["E_total"]
         return float((e[-1] - e[0]) / abs(e[0]))
@@ -339,8 +347,9 @@ def _settings_key(settings):
     return out
 
 
-def cached_run(scene, settings=None, snapshot_every=None, fields=("x", "v", "h", "rho", "e"),
-               cache=True, progress=False):
+def cached_run(scene: str, settings: dict | None = None, snapshot_every: int | None = None,
+               fields: Sequence[str] = ("x", "v", "h", "rho", "e"), cache: bool = True,
+               progress: bool = False) -> RunRecord:
     """Run a built-in scene once and keep the result on disk (for the book's longer runs).
 
     The key is the scene, its settings (a file is keyed by its content), the

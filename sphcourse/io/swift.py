@@ -1026,7 +1026,7 @@ class SwiftSnapshot(dict):
         self.units, self.box_size, self.fields, self.path = units, box_size, fields, path
 
     @property
-    def n(self):
+    def n(self) -> int:
         """Number of particles."""
         return self["x"].shape[0]
 

@@ -196,7 +196,7 @@ def _all_pairs(x):
     return dx, np.sqrt(np.sum(dx * dx, axis=-1))
 
 
-def density_numpy(x, m, h, kernel="cubic"):
+def density_numpy(x: ArrayLike, m: ArrayLike, h: float, kernel: str | Kernel = "cubic") -> np.ndarray:
     """numpy-broadcasting twin of :func:`density` (O(N^2) memory)."""
     x, kern, h = _setup(x, h, kernel)
     m = _per_particle("m", m, x.shape[0])
@@ -204,7 +204,8 @@ def density_numpy(x, m, h, kernel="cubic"):
     return kern.W_numpy(r, h, x.shape[1]) @ m
 
 
-def interpolate_numpy(x, m, rho, f, h, kernel="cubic"):
+def interpolate_numpy(x: ArrayLike, m: ArrayLike, rho: ArrayLike, f: ArrayLike, h: float,
+                      kernel: str | Kernel = "cubic") -> np.ndarray:
     """numpy-broadcasting twin of :func:`interpolate`."""
     x, kern, h = _setup(x, h, kernel)
     n = x.shape[0]
@@ -213,7 +214,8 @@ def interpolate_numpy(x, m, rho, f, h, kernel="cubic"):
     return kern.W_numpy(r, h, x.shape[1]) @ (vol * _per_particle("f", f, n))
 
 
-def gradient_numpy(x, m, rho, f, h, kernel="cubic", form="difference"):
+def gradient_numpy(x: ArrayLike, m: ArrayLike, rho: ArrayLike, f: ArrayLike, h: float,
+                   kernel: str | Kernel = "cubic", form: str = "difference") -> np.ndarray:
     """numpy-broadcasting twin of :func:`gradient`."""
     x, kern, h = _setup(x, h, kernel)
     n, d = x.shape

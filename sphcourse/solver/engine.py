@@ -14,9 +14,10 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,6 +26,9 @@ from sphcourse.solver.effects import FIELDS, Context, Effect, make_effect, provi
 from sphcourse.solver.integrators import get_integrator
 from sphcourse.solver.kernels import get_kernel
 from sphcourse.solver.neighbours import SEARCHES, as_positions, neighbour_lists
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["Particles", "TimeControl", "Snapshots", "Scene", "SceneError", "SimulationUnstable",
            "RunResult", "run", "Checkpoints", "save_checkpoint", "load_checkpoint", "latest_checkpoint"]
@@ -688,7 +692,7 @@ class Checkpoints:
         return self.directory / f"checkpoint_{step:07d}.npz"
 
 
-def latest_checkpoint(directory):
+def latest_checkpoint(directory: str | os.PathLike) -> Path | None:
     """The checkpoint with the highest step number in ``directory``, or None."""
     found = sorted(Path(directory).glob("checkpoint_*.npz"))
     return found[-1] if found else None
@@ -700,7 +704,9 @@ def _scene_key(scene):
     return json.dumps(scene.describe(), sort_keys=True, default=repr)
 
 
-def save_checkpoint(path, scene, *, step, t, state, history, dts, limiter, snapshots=(), lists=None):
+def save_checkpoint(path: str | os.PathLike, scene: Scene, *, step: int, t: float, state: dict, history: dict,
+                    dts: ArrayLike, limiter: dict, snapshots: Sequence[dict] = (),
+                    lists: tuple[np.ndarray, np.ndarray] | None = None) -> Path:
     """Write a checkpoint file (see :class:`Checkpoints`); returns its path."""
     import json
 
@@ -723,7 +729,7 @@ def save_checkpoint(path, scene, *, step, t, state, history, dts, limiter, snaps
     return path
 
 
-def load_checkpoint(path, scene=None):
+def load_checkpoint(path: str | os.PathLike, scene: Scene | None = None) -> dict:
     """Read a checkpoint; with ``scene``, refuse one written by a different scene.
 
     Returns a dict with ``step``, ``t``, ``state``, ``history``, ``dts``,

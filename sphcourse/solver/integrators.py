@@ -32,7 +32,7 @@ def _axpy(out, y, a, x):
 _axpy_serial, _axpy_parallel = serial_and_parallel(_axpy)
 
 
-def axpy(out, y, a, x):
+def axpy(out: np.ndarray, y: np.ndarray, a: float, x: np.ndarray) -> np.ndarray:
     """``out[...] = y + a * x`` for arrays of one shape (``out`` may be ``y``); returns out."""
     if out.flags.c_contiguous and y.flags.c_contiguous and x.flags.c_contiguous:
         pick(_axpy_serial, _axpy_parallel, y.shape[0], PARALLEL_MIN_STREAM)(
@@ -42,7 +42,7 @@ def axpy(out, y, a, x):
     return out
 
 
-def leapfrog_kdk(state, dt, evaluate, evolve_e):
+def leapfrog_kdk(state: dict, dt: float, evaluate: Callable[[], object], evolve_e: bool) -> None:
     r"""Kick–drift–kick leapfrog, second order (the default).
 
     .. math::
@@ -71,7 +71,7 @@ def leapfrog_kdk(state, dt, evaluate, evolve_e):
         axpy(e, e_half, half, state["dedt"])
 
 
-def euler(state, dt, evaluate, evolve_e):
+def euler(state: dict, dt: float, evaluate: Callable[[], object], evolve_e: bool) -> None:
     r"""Forward (explicit) Euler, first order — the scheme students write first.
 
     :math:`\mathbf{x}^{n+1} = \mathbf{x}^n + \Delta t\,\mathbf{v}^n`,

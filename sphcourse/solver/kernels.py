@@ -306,11 +306,11 @@ class Kernel:
     numpy_dshape: object = field(repr=False)
     description: str = ""
 
-    def norm(self, dim):
+    def norm(self, dim: int) -> float:
         """Normalisation constant sigma_d of the kernel in ``dim`` dimensions."""
         return self.sigma[_check_dim(dim)]
 
-    def radius(self, h):
+    def radius(self, h: ArrayLike) -> np.ndarray:
         """Support radius ``support * h`` (the neighbour-search radius)."""
         return self.support * np.asarray(h, dtype=np.float64)
 
@@ -379,14 +379,14 @@ class Kernel:
         return fac[..., None] * dx
 
     # --- naive twins ------------------------------------------------------
-    def W_numpy(self, r, h, dim=1):
+    def W_numpy(self, r: ArrayLike, h: ArrayLike, dim: int = 1) -> np.ndarray:
         """The numpy twin of :meth:`W` (piecewise formulas with ``np.where``)."""
         dim = _check_dim(dim)
         r = np.asarray(r, dtype=np.float64)
         h = np.asarray(h, dtype=np.float64)
         return self.sigma[dim] / h**dim * self.numpy_shape(r / h, dim)
 
-    def dWdr_numpy(self, r, h, dim=1):
+    def dWdr_numpy(self, r: ArrayLike, h: ArrayLike, dim: int = 1) -> np.ndarray:
         """The numpy twin of :meth:`dWdr`."""
         dim = _check_dim(dim)
         r = np.asarray(r, dtype=np.float64)
@@ -549,7 +549,7 @@ def get_kernel(kernel) -> Kernel:
         ) from None
 
 
-def smoothing_length(m, rho, eta=1.3, dim=1):
+def smoothing_length(m: ArrayLike, rho: ArrayLike, eta: float = 1.3, dim: int = 1) -> np.ndarray | float:
     r"""Smoothing length from the manual's Eqn. (10), :math:`h = \eta\,(m/\rho)^{1/d}`.
 
     Parameters

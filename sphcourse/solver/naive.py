@@ -6,14 +6,22 @@ effects against these, and the Project 1 notebooks start from them.
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from sphcourse.solver.kernels import get_kernel
 
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from sphcourse.solver.kernels import Kernel
+
 __all__ = ["pair_geometry", "density", "eos", "accelerations"]
 
 
-def pair_geometry(x, h, kernel="cubic"):
+def pair_geometry(x: ArrayLike, h: ArrayLike, kernel: str | Kernel = "cubic"
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Separations, distances, mean smoothing lengths, W_ij and grad_i W_ij for all pairs."""
     kern = get_kernel(kernel)
     x = np.asarray(x, dtype=np.float64)
@@ -31,7 +39,7 @@ def pair_geometry(x, h, kernel="cubic"):
     return dx, r, hij, W, gradW
 
 
-def density(x, m, h, kernel="cubic"):
+def density(x: ArrayLike, m: ArrayLike, h: ArrayLike, kernel: str | Kernel = "cubic") -> np.ndarray:
     r""":math:`\rho_i = \sum_j m_j W_{ij}` (Eqn. 2) as a matrix-vector product."""
     _, r, hij, W, _ = pair_geometry(x, h, kernel)
     n = W.shape[0]
@@ -39,15 +47,18 @@ def density(x, m, h, kernel="cubic"):
     return W @ np.broadcast_to(np.asarray(m, dtype=np.float64), (n,))
 
 
-def eos(rho, e, gamma=1.4, sound_speed="manual"):
+def eos(rho: np.ndarray, e: np.ndarray, gamma: float = 1.4,
+        sound_speed: str = "manual") -> tuple[np.ndarray, np.ndarray]:
     """Eqns. 8 and 9 (or the adiabatic sound speed)."""
     p = (gamma - 1) * rho * e
     c = np.sqrt((gamma * (gamma - 1) if sound_speed == "adiabatic" else gamma - 1) * e)
     return p, c
 
 
-def accelerations(x, v, m, h, rho, p, c=None, kernel="cubic", alpha=1.0, beta=1.0, eps=0.1,
-                  viscosity=True):
+def accelerations(x: ArrayLike, v: ArrayLike, m: ArrayLike, h: ArrayLike, rho: np.ndarray, p: np.ndarray,
+                  c: np.ndarray | None = None, kernel: str | Kernel = "cubic", alpha: float = 1.0,
+                  beta: float = 1.0, eps: float = 0.1,
+                  viscosity: bool = True) -> tuple[np.ndarray, np.ndarray]:
     r"""dv/dt and de/dt of Eqn. (2) with Monaghan's :math:`\Pi_{ij}` (Eqns. 3–7) if ``viscosity``."""
     x = np.asarray(x, dtype=np.float64)
     if x.ndim == 1:

@@ -25,12 +25,15 @@ radius and for particles sitting on top of each other.
 """
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from sphcourse.solver._jit import PARALLEL_MIN_N, jit, prange, serial_and_parallel
 from sphcourse.solver.kernels import _dist2
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["Pairs", "Neighbours", "SEARCHES", "find_pairs", "neighbour_lists", "as_positions"]
 
@@ -50,7 +53,7 @@ class Pairs(NamedTuple):
         return int(self.i.size)
 
 
-def as_positions(x):
+def as_positions(x: ArrayLike) -> np.ndarray:
     """Return positions as a C-contiguous float64 array of shape (N, d).
 
     A 1-D array of N coordinates is taken as N particles on a line.
@@ -79,7 +82,7 @@ def _canonical(i, j):
 
 
 # --- brute force (the naive twin) -------------------------------------------
-def brute_pairs(x, radius, block=2048):
+def brute_pairs(x: ArrayLike, radius: float, block: int = 2048) -> Pairs:
     """All pairs within ``radius`` by numpy broadcasting (O(N^2) work).
 
     Rows are processed in blocks of ``block`` particles so the temporary
@@ -201,7 +204,7 @@ def _lists_to_pairs(offsets, idx):
     return pi, pj
 
 
-def cell_pairs(x, radius):
+def cell_pairs(x: ArrayLike, radius: float) -> Pairs:
     """All pairs within ``radius`` with a compiled cell list (O(N + pairs))."""
     x = as_positions(x)
     radius = _check_radius(radius)
@@ -215,7 +218,7 @@ def cell_pairs(x, radius):
 
 
 # --- k-d tree -------------------------------------------------------------------
-def kdtree_pairs(x, radius):
+def kdtree_pairs(x: ArrayLike, radius: float) -> Pairs:
     """All pairs within ``radius`` from :class:`scipy.spatial.cKDTree`.
 
     The tree is queried with a radius larger by a few ulps and its answer is
@@ -248,7 +251,7 @@ SEARCHES = {
 }
 
 
-def find_pairs(x, radius, method="cell"):
+def find_pairs(x: ArrayLike, radius: float, method: str = "cell") -> Pairs:
     """All pairs of particles closer than (or exactly at) ``radius``.
 
     Parameters
@@ -275,7 +278,7 @@ def find_pairs(x, radius, method="cell"):
 
 
 # --- full neighbour lists (CSR) for the solver's parallel gather loops ----------------
-def index_type(n):
+def index_type(n: int) -> type[np.signedinteger]:
     """The integer type of the neighbour indices for ``n`` particles: int32 below 2**31.
 
     Every pair loop reads ``idx`` once per pair, so half the bytes is half the memory
@@ -882,7 +885,7 @@ def _pairs_to_lists(n, pi, pj, x, h, support, gather):
 
 
 @jit(inline="always")
-def chunk_rows(off, ch, chunk):
+def chunk_rows(off: np.ndarray, ch: int, chunk: int) -> tuple[int, int, int]:
     """Work item ``ch`` of a parallel loop over CSR lists: particles [i0, i1) and their longest list.
 
     The longest list (at least 1) sizes the item's scratch arrays once.
@@ -896,7 +899,8 @@ def chunk_rows(off, ch, chunk):
     return i0, i1, most
 
 
-def neighbour_lists(x, h, support=2.0, method="cell", gather=False):
+def neighbour_lists(x: ArrayLike, h: ArrayLike, support: float = 2.0, method: str = "cell",
+                    gather: bool = False) -> Neighbours:
     """Full neighbour lists for the solver: all j != i with r_ij <= support * (h_i + h_j) / 2.
 
     Parameters

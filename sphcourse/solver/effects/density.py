@@ -5,7 +5,7 @@ import numpy as np
 from numba import literally
 
 from sphcourse.solver._jit import jit, pick, prange, serial_and_parallel
-from sphcourse.solver.effects.base import Effect, Param
+from sphcourse.solver.effects.base import Context, Effect, Param
 from sphcourse.solver.kernels import (
     Kernel,
     _dist2,
@@ -120,7 +120,7 @@ class DensitySummation(Effect):
     provides = ("rho",)
     PARAMS = {}
 
-    def compute(self, state, nbrs, ctx):
+    def compute(self, state: dict, nbrs: Neighbours, ctx: Context) -> None:
         """Sum the density into ``state["rho"]`` (Eqn. 2, first line)."""
         density_sum(state["x"], state["m"], state["h"], nbrs, ctx.kernel, ctx.dim, out=state["rho"])
 
@@ -254,7 +254,7 @@ class DensityAndSmoothingLength(Effect):
         super().__init__(**params)
         self.stats = {"evaluations": 0, "iterations_max": 0, "rebuilds": 0, "unconverged_max": 0}
 
-    def compute(self, state, nbrs, ctx):
+    def compute(self, state: dict, nbrs: object, ctx: Context) -> None:
         """Solve ``state["rho"]`` and ``state["h"]`` together (Eqns. 2 and 10)."""
         rho, h, info = density_and_h(state["x"], state["m"], state["h"], ctx.kernel, ctx.dim,
                                      self.eta, self.tol, self.max_iter)
@@ -266,6 +266,6 @@ class DensityAndSmoothingLength(Effect):
         st["rebuilds"] += info["rebuilds"]
         st["unconverged_max"] = max(st["unconverged_max"], info["unconverged"])
 
-    def report(self):
+    def report(self) -> dict:
         """Newton statistics of the run: evaluations, most iterations, rebuilds, unconverged."""
         return dict(self.stats)

@@ -1,10 +1,15 @@
 r"""Ideal-gas equation of state (Eqn. 8) and sound speed (Eqn. 9)."""
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from sphcourse.solver._jit import jit
 from sphcourse.solver.effects.base import Context, Effect, Param
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 
 @jit
@@ -15,7 +20,8 @@ def _ideal_gas(rho, e, gamma, adiabatic, p, c):
         c[i] = np.sqrt(fac * e[i]) if e[i] >= 0.0 else np.nan
 
 
-def ideal_gas(rho, e, gamma=1.4, sound_speed="manual"):
+def ideal_gas(rho: ArrayLike, e: ArrayLike, gamma: float = 1.4,
+              sound_speed: str = "manual") -> tuple[np.ndarray, np.ndarray]:
     r"""Pressure :math:`p = (\gamma - 1)\rho e` (Eqn. 8) and the sound speed.
 
     ``sound_speed="manual"`` is Eqn. (9) as the manual writes it,

@@ -5,7 +5,7 @@ import numpy as np
 from numba import literally
 
 from sphcourse.solver._jit import jit, pick, prange, serial_and_parallel
-from sphcourse.solver.effects.base import Effect, Param
+from sphcourse.solver.effects.base import Context, Effect, Param
 from sphcourse.solver.kernels import Kernel, _dshape, _for_kernel, _lane_dot, _lane_sum, _pow_dim, compiled_id
 from sphcourse.solver.neighbours import Neighbours, chunk_rows
 
@@ -171,7 +171,7 @@ class PressureForce(Effect):
                              "heating: the manual's symmetric Eqn. 2, or each particle's own pressure"),
     }
 
-    def compute(self, state, nbrs, ctx):
+    def compute(self, state: dict, nbrs: Neighbours, ctx: Context) -> None:
         """Add the pressure acceleration and heating to ``state["dvdt"]``, ``state["dedt"]`` (Eqn. 2)."""
         pressure_force(state["x"], state["v"], state["m"], state["h"], state["rho"], state["p"],
                        nbrs, ctx.kernel, ctx.dim, state["dvdt"], state["dedt"], self.energy_form)

@@ -5,7 +5,7 @@ import numpy as np
 from numba import literally
 
 from sphcourse.solver._jit import jit, pick, prange, serial_and_parallel
-from sphcourse.solver.effects.base import Effect, Param
+from sphcourse.solver.effects.base import Context, Effect, Param
 from sphcourse.solver.kernels import Kernel, _dshape, _for_kernel, _lane_dot, _lane_sum, _pow_dim, compiled_id
 from sphcourse.solver.neighbours import Neighbours, chunk_rows
 
@@ -178,11 +178,11 @@ class MonaghanViscosity(Effect):
         "eps": Param(float, 0.1, lambda e: e > 0, "must be > 0", "varphi = eps * h_ij keeps phi finite"),
     }
 
-    def signal_speed(self, state):
+    def signal_speed(self, state: dict) -> np.ndarray:
         """Extra signal speed for the time step, 1.2 (alpha c_i + beta max_j |phi_ij|) (Monaghan 1992)."""
         return 1.2 * (self.alpha * state["c"] + self.beta * state["mu_max"])
 
-    def compute(self, state, nbrs, ctx):
+    def compute(self, state: dict, nbrs: Neighbours, ctx: Context) -> None:
         """Add the viscous acceleration and heating; store max |phi_ij| in ``state["mu_max"]``."""
         monaghan_viscosity(state["x"], state["v"], state["m"], state["h"], state["rho"], state["c"],
                            nbrs, ctx.kernel, ctx.dim, self.alpha, self.beta, self.eps,
