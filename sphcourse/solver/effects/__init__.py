@@ -92,11 +92,21 @@ def providers() -> MappingProxyType:
     return _providers_of(tuple(EFFECTS.items()))
 
 
+#: the public names of :mod:`sphcourse.solver.effects.student` (students' functions as effects),
+#: exported here and imported on first use, like the registered effects
+_STUDENT_NAMES = ("StudentEffect", "StudentEffectError", "student_effect", "replace_effects")
+
+
 def __getattr__(name):
     # ``PROVIDERS``, the hand-kept table this replaces, still works: derived on first use
     if name == "PROVIDERS":
         return providers()
+    if name in _STUDENT_NAMES:
+        from sphcourse.solver.effects import student
+
+        return getattr(student, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__ = ["EFFECTS", "FIELDS", "Context", "Effect", "Param", "effect_class", "make_effect", "providers"]
+__all__ = ["EFFECTS", "FIELDS", "Context", "Effect", "Param", "effect_class", "make_effect", "providers",
+           *_STUDENT_NAMES]
