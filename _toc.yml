@@ -25,6 +25,7 @@ parts:
     chapters:
       - file: notebooks/03_choosing_a_kernel
       - file: notebooks/12_hard_cases
+      - file: notebooks/13_whole_solver
       - file: book/performance
       - file: book/beyond_laptop
       - file: book/architecture
