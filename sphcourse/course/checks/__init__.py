@@ -51,12 +51,40 @@ The checks call your functions the way the notebooks write them:
 Where to use them: chapter 1 (``W_cubic``, ``dWdr_cubic`` and the Wendland exercise),
 chapter 4 (the viscosity term and the density of ``derivatives``), or any Project 1 or 2
 code of your own.
+
+The steps of the two projects have checks of their own (the calling conventions are in
+each function's docstring):
+
+Project 1
+    ``check_pairs(pairs)`` — the pair search by broadcasting, ``pairs(x, h)``;
+    ``check_eos(eos)`` — ``eos(rho, e, gamma) -> (p, c)``, either sound speed of Eqn. 9;
+    ``check_forces(forces)`` — Eqn. 2 with Pi = 0, ``forces(x, v, m, h, rho, p) -> (dvdt, dedt)``;
+    ``check_integrator_step(step)`` — ``step(x, v, e, dt, derivs) -> (x, v, e)``, Euler or leapfrog.
+Project 2
+    ``check_density_3d``, ``check_forces_3d``, ``check_lattice_3d`` — the same on a 3-D lattice;
+    ``check_gravity(gravity)`` — Eqns. 11-12, ``gravity(x, m, h) -> acc`` or ``(acc, phi)``;
+    ``check_planet_io(read, write)`` — Planet files in the manual's format;
+    ``check_relaxation(damping, stop)`` — the damping term and the stopping rule;
+    ``check_collision_setup(setup)`` — centre-of-mass frame, mutual escape speed, impact
+    parameter, spin; ``check_angular_momentum(L)`` — Eqn. 13 and the Fig. 5 table.
 """
 from sphcourse.course.checks._common import SURFACE, CheckReport, Finding
+from sphcourse.course.checks.collision import check_angular_momentum, check_collision_setup
 from sphcourse.course.checks.density import check_density
+from sphcourse.course.checks.eos import check_eos
+from sphcourse.course.checks.forces import check_forces
 from sphcourse.course.checks.gradients import check_kernel_gradient
+from sphcourse.course.checks.gravity import check_gravity
+from sphcourse.course.checks.integrator import check_integrator_step
 from sphcourse.course.checks.kernels import check_kernel
+from sphcourse.course.checks.lattice3d import check_density_3d, check_forces_3d, check_lattice_3d
+from sphcourse.course.checks.pairs import check_pairs
+from sphcourse.course.checks.planet_io import check_planet_io
+from sphcourse.course.checks.relaxation import check_relaxation
 from sphcourse.course.checks.viscosity import check_viscosity
 
 __all__ = ["CheckReport", "Finding", "check_kernel", "check_kernel_gradient", "check_viscosity",
-           "check_density", "SURFACE"]
+           "check_density", "SURFACE",
+           "check_pairs", "check_eos", "check_forces", "check_integrator_step", "check_density_3d",
+           "check_forces_3d", "check_lattice_3d", "check_gravity", "check_planet_io", "check_relaxation",
+           "check_collision_setup", "check_angular_momentum"]
