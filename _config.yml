@@ -44,8 +44,10 @@ sphinx:
   extra_extensions:
     - sphinx_exercise
     - offline_assets
+    - student_downloads        # the student version of each chapter (and a zip of all) in _student/
   local_extensions:
     offline_assets: book/_ext
+    student_downloads: book/_ext
   config:
     nb_merge_streams: true
     suppress_warnings: ["mystnb.unknown_mime_type"]

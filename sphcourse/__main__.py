@@ -14,8 +14,9 @@ run SCENE [--set name=value ...] --output DIR [--overwrite] [--checkpoint-every 
 run --resume DIR
     Continue an interrupted run from its last checkpoint (same result as an
     uninterrupted run, bit for bit).
-student-notebooks OUTDIR [--source DIR]
-    Write student versions of the notebooks (solutions removed, outputs cleared).
+student-notebooks OUTDIR [--source DIR] [--zip FILE]
+    Write student versions of the notebooks (solutions removed, outputs cleared, the
+    book's MyST markup as plain Markdown) into OUTDIR; with --zip also all of them as one zip.
 make-planet N OUTDIR [--method sea|lattice] [--overwrite]
     Write a Jupiter-like n = 1 polytrope of about N particles as OUTDIR/PlanetNNNN.dat.
 figures project1|project2 OUTDIR [--no-stamp] [--overwrite] [--quick]
@@ -47,11 +48,13 @@ def _default_source():
 
 
 def _cmd_student(args):
-    from sphcourse.course.student import write_student_notebooks
+    from sphcourse.course.student import write_student_notebooks, write_student_zip
 
     written = write_student_notebooks(args.outdir, args.source or _default_source())
     for p in written:
         print(p)
+    if args.zip is not None:
+        print(write_student_zip(written, args.zip))
     return 0
 
 
@@ -379,6 +382,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("outdir", type=Path, help="folder to write the student notebooks into")
     p.add_argument("--source", type=Path, default=None,
                    help="folder holding the instructor notebooks (default: the course's notebooks/)")
+    p.add_argument("--zip", type=Path, default=None, metavar="FILE",
+                   help="also write every student notebook (and a README) into this zip")
     p.set_defaults(func=_cmd_student)
     p = sub.add_parser("make-planet", help="write a Jupiter-like polytrope as a Planet file")
     p.add_argument("n", type=int, help="number of particles wanted (the SEA method may add a few)")

@@ -1,19 +1,35 @@
-"""`python -m sphcourse student-notebooks` removes solutions and outputs, and keeps the rest."""
+"""`python -m sphcourse student-notebooks` removes solutions and outputs, rewrites the book's markup
+into plain Markdown, and writes notebooks that run from any folder."""
+import re
+import shlex
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import nbformat
 import pytest
 
-from sphcourse.course.student import SolutionMarkupError, strip_solutions
+import sphcourse.course.student as student
+from sphcourse.course.student import (
+    CourseLinks,
+    SolutionMarkupError,
+    benchmark_result,
+    course_links,
+    strip_solutions,
+    to_plain_markdown,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
+#: A MyST role, a directive fence or a ``(label)=`` target: none may reach a student notebook.
+MYST = re.compile(r"\{[A-Za-z][\w.:+-]*\}`|^\s*(`{3,}|:{3,})\s*\{|^\s*\([\w.:-]+\)=\s*$", re.M)
+#: A string literal that starts with ``../``: a path that only works from one folder.
+PARENT_PATH = re.compile(r"""(?<![\w.])[rbfu]?["']\.\./""")
 
 
 def split_cells(nb):
-    """(solution code sources, sources of cells outside every solution block)."""
+    """(solution code sources, cells outside every solution block)."""
     solutions, outside, inside = [], [], False
     for c in nb.cells:
         if c.cell_type == "markdown" and "{solution-start}" in c.source:
@@ -24,7 +40,7 @@ def split_cells(nb):
             if c.cell_type == "code":
                 solutions.append(c.source)
         else:
-            outside.append(c.source)
+            outside.append(c)
     return solutions, outside
 
 
@@ -32,7 +48,7 @@ def split_cells(nb):
 def student_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("student")
     res = subprocess.run([sys.executable, "-m", "sphcourse", "student-notebooks", str(out),
-                          "--source", str(ROOT / "notebooks")],
+                          "--source", str(ROOT / "notebooks"), "--zip", str(out / "all.zip")],
                          capture_output=True, text=True, cwd=ROOT)
     assert res.returncode == 0, res.stderr
     return out
@@ -43,8 +59,10 @@ def test_student_version(student_dir, path):
     orig = nbformat.read(path, as_version=4)
     stud = nbformat.read(student_dir / path.name, as_version=4)
     nbformat.validate(stud)
-    solutions, kept = split_cells(orig)
+    solutions, outside = split_cells(orig)
     assert solutions, "every notebook has at least one solution"
+    links = course_links(NOTEBOOKS)
+    kept = [c.source if c.cell_type == "code" else to_plain_markdown(c.source, links, path) for c in outside]
     student_sources = [c.source for c in stud.cells]
     outside_lines = {line.strip() for src in kept for line in src.splitlines()}
     # no solution code survives, not even a distinctive line of it
@@ -54,12 +72,112 @@ def test_student_version(student_dir, path):
             if len(line.strip()) > 25 and line.strip() not in outside_lines:
                 assert not any(line.strip() in s for s in student_sources), line
     assert not any("{solution" in s for s in student_sources)
-    # everything outside the solutions is intact and in order
+    # everything outside the solutions is there and in order; the code cells unchanged
     remaining = [s for s in student_sources if s not in kept]
     assert [s for s in student_sources if s in kept] == kept
     assert all("your solution" in s.lower() for s in remaining)
     assert all(not c.get("outputs") for c in stud.cells if c.cell_type == "code")
     assert {c.id for c in stud.cells}.__len__() == len(stud.cells)   # unique cell ids
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_no_myst_markup_in_student_notebooks(student_dir, path):
+    stud = nbformat.read(student_dir / path.name, as_version=4)
+    for i, c in enumerate(stud.cells):
+        if c.cell_type == "markdown":
+            m = MYST.search(c.source)
+            assert m is None, f"{path.name} cell {i}: {m.group(0)!r} left in {c.source[:300]!r}"
+
+
+def test_links_between_chapters_point_at_the_sibling_files(student_dir):
+    """Every Markdown link to an .ipynb of the student set names a file written beside it."""
+    names = {p.name for p in NOTEBOOKS}
+    found = 0
+    for p in NOTEBOOKS:
+        for c in nbformat.read(student_dir / p.name, as_version=4).cells:
+            if c.cell_type == "markdown":
+                for target in re.findall(r"\]\(([^)\s]+\.ipynb)\)", c.source):
+                    assert target in names, f"{p.name} links {target}"
+                    found += 1
+    assert found >= 5
+    ch4 = nbformat.read(student_dir / "04_sph_equations.ipynb", as_version=4)
+    assert any("](06_viscosity.ipynb)" in c.source for c in ch4.cells)
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_no_parent_folder_paths_in_code(path):
+    nb = nbformat.read(path, as_version=4)
+    for i, c in enumerate(nb.cells):
+        if c.cell_type == "code":
+            assert not PARENT_PATH.search(c.source), \
+                f"{path.name} cell {i} reads through a ../ path; use a sphcourse function (data_file, " \
+                "benchmark_result) so that the student version runs from any folder"
+
+
+def test_zip_holds_every_student_notebook(student_dir):
+    with zipfile.ZipFile(student_dir / "all.zip") as zf:
+        names = set(zf.namelist())
+        for p in NOTEBOOKS:
+            member = f"{student.STUDENT_FOLDER}/{p.name}"
+            assert zf.read(member) == (student_dir / p.name).read_bytes()
+        assert f"{student.STUDENT_FOLDER}/README.md" in names
+        assert len(names) == len(NOTEBOOKS) + 1
+
+
+# ------------------------------------------------------------------ MyST to Markdown
+
+
+@pytest.fixture
+def two_chapters(tmp_path):
+    """A folder with two notebooks and a book page, and the links between them."""
+    (tmp_path / "book").mkdir()
+    (tmp_path / "book" / "perf.md").write_text("# Performance\n\ntext\n")
+    nbs = tmp_path / "nbs"
+    nbs.mkdir()
+    for name, title, extra in (("a", "Kernels", "(sec-w)=\n## The weights\n"), ("b", "Gravity", "")):
+        nb = nbformat.v4.new_notebook()
+        nb.cells = [nbformat.v4.new_markdown_cell(f"# {title}\n\n{extra}"),
+                    nbformat.v4.new_markdown_cell(f"```{{exercise}} Try {name}\n:label: ex-{name}\n\n"
+                                                  "Do it.\n```")]
+        nbformat.write(nb, nbs / f"{name}.ipynb")
+    return nbs, course_links([nbs / "a.ipynb", nbs / "b.ipynb"])
+
+
+def test_roles_become_links_or_text(two_chapters):
+    nbs, links = two_chapters
+    a = nbs / "a.ipynb"
+    md = to_plain_markdown("See {doc}`b`, {doc}`the other <b>` and {doc}`../book/perf`; "
+                           "{ref}`ex-b`, {ref}`sec-w`, {numref}`Exercise %s <ex-a>`, {eq}`eqn-2`, "
+                           "{math}`x^2`, {doc}`missing` and {unknown}`plain`.", links, a)
+    assert md == ("See [Gravity](b.ipynb), [the other](b.ipynb) and *Performance* (course book); "
+                  "[Try b](b.ipynb), The weights, Exercise, (eqn-2), $x^2$, *missing* and plain.")
+
+
+def test_code_is_left_alone():
+    src = "Write `{doc}` for a link, ``a`b``.\n\n```python\nx = '{doc}`y`'\n```\n"
+    assert to_plain_markdown(src) == src
+
+
+def test_directives_become_readable_markdown():
+    src = ("(top)=\n# Title\n\n````{exercise} Two steps\n:label: ex-two\n\nFirst:\n\n```python\nx = 1\n```\n"
+           "and {ref}`top`.\n````\n\n:::{note}\nMind $h$.\n:::\n\n```{math}\n:label: m\na = b\n```\n"
+           "\n```{admonition} Why?\n:class: tip\nBecause.\n```")
+    out = to_plain_markdown(src, CourseLinks(labels={"top": ("Title", Path("x.ipynb"))}))
+    assert out == ("# Title\n\n**Exercise: Two steps**\n\nFirst:\n\n```python\nx = 1\n```\nand Title.\n\n"
+                   "**Note**\n\nMind $h$.\n\n$$\na = b\n$$\n\n**Why?**\n\nBecause.")
+    assert not MYST.search(out)
+
+
+def test_placeholder_names_the_exercise():
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_markdown_cell("```{exercise} Forward Euler\n:label: ex-euler\n\nDo.\n```"),
+                nbformat.v4.new_markdown_cell("```{solution-start} ex-euler\n:class: dropdown\n```"),
+                nbformat.v4.new_code_cell("answer = 42"),
+                nbformat.v4.new_markdown_cell("```{solution-end}\n```")]
+    out = strip_solutions(nb)
+    assert [c.source for c in out.cells][1:] == [
+        "**Your solution** to the exercise *Forward Euler*: write it in the cell below.",
+        "# your solution here\n"]
 
 
 def test_unbalanced_markers_refused():
@@ -89,3 +207,68 @@ def test_missing_source_gives_exit_code_2(tmp_path):
                           "--source", str(tmp_path / "nowhere")], capture_output=True, text=True)
     assert res.returncode == 2
     assert "no notebooks found" in res.stderr
+
+
+def test_same_file_names_refused(tmp_path):
+    for sub in ("x", "y"):
+        (tmp_path / sub).mkdir()
+        nbformat.write(nbformat.v4.new_notebook(), tmp_path / sub / "a.ipynb")
+    with pytest.raises(ValueError, match="same name"):
+        student.write_student_notebooks(tmp_path / "o", [tmp_path / sub / "a.ipynb" for sub in ("x", "y")])
+
+
+# ------------------------------------------------------------------ data from any folder
+
+
+def test_benchmark_result_from_any_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    bench = benchmark_result("collision")
+    assert bench["particles_per_planet"] > 0 and bench["collision"]["steps"] > 0
+    with pytest.raises(ValueError, match="plain word"):
+        benchmark_result("../collision")
+    monkeypatch.setattr(student, "_COURSE_ROOT", tmp_path)
+    with pytest.raises(FileNotFoundError, match=r"python -m benchmarks\.collision"):
+        benchmark_result("collision")
+
+
+def _instructor_execute_command() -> str:
+    """The ``jupyter execute`` line that the instructor page names (exactly one)."""
+    page = (ROOT / "book" / "instructor.md").read_text(encoding="utf-8")
+    lines = re.findall(r"^jupyter execute .+$", page, re.M)
+    assert len(lines) == 1, f"book/instructor.md names {len(lines)} jupyter execute lines"
+    return lines[0]
+
+
+def test_instructor_execute_command_runs_a_student_notebook(student_dir, tmp_path):
+    """The page's command, verbatim, on the student version of its notebook, outside the course folder."""
+    cmd = _instructor_execute_command()
+    args = shlex.split(cmd)
+    notebook = Path(next(a for a in args if a.endswith(".ipynb")))
+    (tmp_path / notebook.parent).mkdir(parents=True)
+    (tmp_path / notebook).write_bytes((student_dir / notebook.name).read_bytes())
+    res = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, f"{cmd}\n{res.stderr[-3000:]}"
+    out = re.search(r"--output[= ](\S+)", cmd).group(1)
+    executed = nbformat.read(tmp_path / notebook.parent / f"{out}.ipynb", as_version=4)
+    assert any(c.get("outputs") for c in executed.cells if c.cell_type == "code")
+    assert not any(o.output_type == "error" for c in executed.cells if c.cell_type == "code"
+                   for o in c.outputs)
+
+
+@pytest.mark.needs_jit
+def test_student_chapter_11_runs_outside_the_course_folder(student_dir, tmp_path):
+    """Chapter 11 reads a shipped planet and the stored benchmark; written elsewhere, it still runs."""
+    from nbclient import NotebookClient
+
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    name = "11_planetary_collisions.ipynb"
+    (work / name).write_bytes((student_dir / name).read_bytes())
+    nb = nbformat.read(work / name, as_version=4)
+    client = NotebookClient(nb, timeout=600, kernel_name="python3",
+                            resources={"metadata": {"path": str(work)}})
+    client.execute()
+    printed = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.outputs)
+    assert "relaxed planet: 1035 particles" in printed
+    assert "particles per planet, measured" in printed          # the stored benchmark, found
+    assert (work / "_media").is_dir()                            # its movies, written beside it
