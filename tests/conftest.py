@@ -1,9 +1,33 @@
 """Shared test set-up: the thread-count fixture, and the tests left out without numba's compiler."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numba
 import pytest
 from threadcheck import need_two_threads
+
+#: Test files that need numba's compiled code to finish in reasonable time: with
+#: ``NUMBA_DISABLE_JIT=1`` each ran more than 100 s on the 2-core development machine
+#: (2026-12-16; they run 3-D scenes, planets, subprocesses or the whole CLI). The coverage
+#: stage of ``.ci/run`` runs the other unit tests that way and leaves these out; the normal
+#: test run (compiled) runs everything.
+NEEDS_JIT_FILES = frozenset({
+    "test_benchmarks.py", "test_checkpoint.py", "test_cli.py", "test_collision.py",
+    "test_determinism.py", "test_engine.py", "test_figures.py", "test_gravity.py",
+    "test_neighbours.py", "test_planet_evolution.py", "test_registries.py", "test_stress.py",
+    "test_three_d.py", "test_student_effect.py", "test_whole_solver.py", "test_site.py",
+})
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark the tests of :data:`NEEDS_JIT_FILES` ``needs_jit`` when the compiler is off."""
+    if not numba.config.DISABLE_JIT:
+        return
+    mark = pytest.mark.needs_jit
+    for item in items:
+        if Path(str(item.fspath)).name in NEEDS_JIT_FILES:
+            item.add_marker(mark)
 
 
 @pytest.fixture
