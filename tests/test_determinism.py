@@ -53,6 +53,8 @@ SCRIPT = r"""
 import json, sys
 import numba
 import numpy as np
+sys.path.insert(0, "tests")
+from threadcheck import count_threads
 from sphcourse.solver._jit import PARALLEL_MIN_N
 from sphcourse.solver.engine import run
 from sphcourse.scenes.initial_conditions import make_planet
@@ -63,22 +65,7 @@ planet = make_planet(2000, method="lattice")
 assert planet.n >= PARALLEL_MIN_N
 res = run(planet_scene(planet, "threads", "thread count", t_end=0.3, gravity=gravity))
 np.savez(out, **{k: v for k, v in res.state.items()}, E=res.history["E_total"], dts=res.dts)
-
-
-@numba.njit(parallel=True, cache=False)
-def probe(n):                      # which threads a prange really runs on
-    ids = np.empty(n, np.int64)
-    work = np.empty(n)
-    for i in numba.prange(n):
-        acc = 0.0
-        for k in range(20000):         # enough work per item that every thread gets some
-            acc += np.sqrt(k + i)
-        work[i] = acc
-        ids[i] = numba.get_thread_id()
-    return ids, work
-
-
-used = max(len(set(probe(64)[0].tolist())) for _ in range(5))
+used = count_threads()           # the threads a prange really ran on (tests/threadcheck.py)
 print(json.dumps({"threads": numba.get_num_threads(), "used": used, "n": planet.n, "steps": res.steps}))
 """
 

@@ -34,18 +34,23 @@ def _probe(n):
     return ids, work
 
 
-def threads_used(n_threads: int) -> int:
-    """Set numba to ``n_threads`` threads; how many distinct threads a prange then runs on.
+def count_threads() -> int:
+    """How many distinct threads a prange runs on now (numba's current thread count).
 
     The largest count of a few tries: a work-stealing threading layer (tbb) may let one
     thread take every item of a single short loop.
     """
-    numba.set_num_threads(n_threads)
-    assert numba.get_num_threads() == n_threads
     seen = 0
     for _ in range(5):
         ids, _work = _probe(64)
         seen = max(seen, len(set(ids.tolist())))
-        if seen >= n_threads:
+        if seen >= numba.get_num_threads():
             break
     return seen
+
+
+def threads_used(n_threads: int) -> int:
+    """Set numba to ``n_threads`` threads; how many distinct threads a prange then runs on."""
+    numba.set_num_threads(n_threads)
+    assert numba.get_num_threads() == n_threads
+    return count_threads()
