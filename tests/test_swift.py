@@ -422,6 +422,15 @@ MISTAKES = {
 }
 
 
+@pytest.mark.parametrize("field", ["InternalEnergy", "Masses", "SmoothingLength"])
+def test_a_field_stored_as_bytes_is_reported_not_a_crash(ic_copy, field):
+    """Text where numbers belong: one ``bad-type`` finding, and the value checks skip the field."""
+    _ds_set(ic_copy, field, lambda a: np.array([b"%r" % v for v in a]))
+    problems = check_swift_file(ic_copy)
+    assert [p.code for p in problems] == ["bad-type"], problems
+    assert problems[0].message.startswith(f"{field} holds")
+
+
 @pytest.mark.parametrize("name", list(MISTAKES))
 def test_validator_catches_planted_mistake(ic_copy, name):
     plant, message = MISTAKES[name]

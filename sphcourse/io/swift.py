@@ -1592,10 +1592,21 @@ def _check_float32_underflow(ins, field):
                                                     f"float32 in {_where(under)}: choose other file units")
 
 
+def _numeric_column(ins, name):
+    """A dataset's values as a flat array when it is there and numeric, else None.
+
+    A non-numeric one (strings, bytes) is reported once, as ``bad-type``, by :func:`_check_numeric`.
+    """
+    if name not in ins.values:
+        return None
+    a = np.ravel(np.asarray(ins.values[name]))
+    return a if np.issubdtype(a.dtype, np.number) else None
+
+
 def _check_masses(ins, _):
     """Every mass is positive: SPH divides by densities summed from them."""
-    if "Masses" in ins.values:
-        m = np.ravel(ins.values["Masses"])
+    m = _numeric_column(ins, "Masses")
+    if m is not None:
         rows = np.flatnonzero(~(m > 0) & np.isfinite(m))
         if rows.size:
             yield SwiftProblem("non-positive-mass", f"Masses: not positive for {_where(rows)}")
@@ -1603,8 +1614,8 @@ def _check_masses(ins, _):
 
 def _check_smoothing_lengths(ins, _):
     """Every smoothing length is positive: SWIFT's neighbour search and h iteration start from it."""
-    if "SmoothingLength" in ins.values:
-        h = np.ravel(ins.values["SmoothingLength"])
+    h = _numeric_column(ins, "SmoothingLength")
+    if h is not None:
         rows = np.flatnonzero(~(h > 0) & np.isfinite(h))
         if rows.size:
             yield SwiftProblem("non-positive-h", f"SmoothingLength: not positive for {_where(rows)}")
@@ -1612,8 +1623,8 @@ def _check_smoothing_lengths(ins, _):
 
 def _check_internal_energies(ins, _):
     """No internal energy is negative: the equations of state need u >= 0."""
-    if "InternalEnergy" in ins.values:
-        e = np.ravel(ins.values["InternalEnergy"])
+    e = _numeric_column(ins, "InternalEnergy")
+    if e is not None:
         rows = np.flatnonzero((e < 0) & np.isfinite(e))
         if rows.size:
             yield SwiftProblem("negative-u", f"InternalEnergy: negative for {_where(rows)}")
