@@ -111,6 +111,8 @@ def test_self_gravity_parameters_refused(params, message):
     ("planet-relax", dict(cfl="0.3"), r"time control: cfl must be a number, got '0.3'"),
     ("planet-relax", dict(gravity="tree", theta=-1.0), r"parameter 'theta' must be >= 0, got -1.0"),
     ("planet-relax", dict(stop_fraction=-1.0), r"stop_kinetic_fraction must be positive and finite"),
+    ("planet-relax", dict(n=99), r"n = 99 is too few particles for a planet \(at least 100\)"),
+    ("planet-relax", dict(n=50), r"n = 50 is too few particles for a planet \(at least 100\)"),
 ])
 def test_planet_scenes_refuse(scene, overrides, message):
     with pytest.raises(SceneError, match=message):

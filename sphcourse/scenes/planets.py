@@ -111,8 +111,8 @@ def planet_relax(file: str = "Planet1035.dat", gamma: float = 2.0, eta: float = 
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
         raise SceneError(f"n must be a non-negative integer (0: use the file), got {n!r}")
     if n > 0:
-        if n < 50:
-            raise SceneError(f"n = {n} is too few particles for a planet (at least 50)")
+        if n < 100:            # make_planet's own minimum
+            raise SceneError(f"n = {n} is too few particles for a planet (at least 100)")
         planet = make_planet(int(n))
         label = f"a generated {planet.n}-particle polytrope"
     else:
