@@ -1,6 +1,7 @@
 """Shared test set-up: the thread-count fixture, and the tests left out without numba's compiler."""
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numba
@@ -18,6 +19,13 @@ NEEDS_JIT_FILES = frozenset({
     "test_neighbours.py", "test_planet_evolution.py", "test_registries.py", "test_stress.py",
     "test_three_d.py", "test_student_effect.py", "test_whole_solver.py", "test_site.py",
 })
+
+
+#: The course's notebooks hold their solutions: a step of the student path that falls back
+#: to the library's version (``sphcourse.course.steps.use_yours``) is an error in the notebook
+#: tests (the kernels nbval starts inherit this). tests/test_student_versions.py unsets it
+#: for the student versions, where the fallbacks are the point.
+os.environ.setdefault("SPHCOURSE_EXPECT_SOLUTIONS", "1")
 
 
 def pytest_collection_modifyitems(config, items):

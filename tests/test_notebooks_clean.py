@@ -7,7 +7,8 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 KNOWN_TAGS = {"nbval-check-output", "nbval-ignore-output", "nbval-skip",
-              "remove-input", "remove-output", "remove-cell", "hide-input", "hide-output"}
+              "remove-input", "remove-output", "remove-cell", "hide-input", "hide-output",
+              "student-template"}
 
 
 def test_there_are_notebooks():

@@ -12,9 +12,13 @@ marker in a markdown cell of its own::
 
 A single-cell ``{solution}`` directive (prose only) is removed too. Each
 removed block is replaced by a markdown cell naming the exercise and an
-empty code cell for the student's answer. Later cells must not depend on
-solution cells; the course's notebooks keep to that by putting every
-exercise after the material it uses.
+empty code cell for the student's answer, except where the solution follows
+a *template* cell (tagged ``student-template`` and ``remove-cell``: the step's
+signature and docstring with ``raise NotImplementedError``): there the template,
+hidden in the book, is where the student writes, and no placeholder is added.
+Later cells must not depend on solution cells: a step's solution is followed by
+``use_yours(step, fn)`` (:mod:`sphcourse.course.steps`), which stands in the
+library's version while the template is not filled in.
 
 The book's markup means nothing to Jupyter, so the student version rewrites
 it into plain Markdown (:func:`to_plain_markdown`): a ``{doc}`` link to another
@@ -42,7 +46,7 @@ import nbformat
 
 __all__ = ["strip_solutions", "student_notebook", "to_plain_markdown", "course_links", "CourseLinks",
            "write_student_notebooks", "write_student_zip", "benchmark_result", "SolutionMarkupError",
-           "STUDENT_FOLDER"]
+           "STUDENT_FOLDER", "TEMPLATE_TAG"]
 
 _START = re.compile(r"^\s*(`{3,}|:{3,})\s*\{solution-start\}\s*(\S*)")
 _END = re.compile(r"^\s*(`{3,}|:{3,})\s*\{solution-end\}")
@@ -106,6 +110,24 @@ def _placeholder(label, titles):
     ]
 
 
+#: Tag of a code cell that holds the template of a step (signature, docstring and
+#: ``raise NotImplementedError``): hidden in the book (it also carries ``remove-cell``), shown
+#: in the student version, where it takes the place of the solution that follows it.
+TEMPLATE_TAG = "student-template"
+
+
+def _is_template(cell) -> bool:
+    return cell.cell_type == "code" and TEMPLATE_TAG in cell.get("metadata", {}).get("tags", [])
+
+
+def _student_cell(cell):
+    """A copy of ``cell`` for the student version (a template loses the book's ``remove-cell``)."""
+    out = copy.deepcopy(cell)
+    if _is_template(out):
+        out.metadata["tags"] = [t for t in out.metadata["tags"] if t != "remove-cell"]
+    return out
+
+
 def strip_solutions(nb: nbformat.NotebookNode, name: str = "notebook") -> nbformat.NotebookNode:
     """Return a copy of ``nb`` without solutions and with all outputs cleared.
 
@@ -121,24 +143,27 @@ def strip_solutions(nb: nbformat.NotebookNode, name: str = "notebook") -> nbform
     titles = _exercise_titles(nb.cells)
     cells = []
     inside = None
+    templated = False               # the solution being skipped follows a template cell
     for idx, cell in enumerate(nb.cells):
         kind, label = _kind(cell)
         if inside is not None:
             if kind == "start":
                 raise SolutionMarkupError(f"{name}: cell {idx} opens a solution inside solution {inside!r}")
             if kind == "end":
-                cells.extend(_placeholder(inside, titles))
+                if not templated:
+                    cells.extend(_placeholder(inside, titles))
                 inside = None
             continue
         if kind == "start":
             inside = label
+            templated = bool(cells) and _is_template(cells[-1])
             continue
         if kind == "end":
             raise SolutionMarkupError(f"{name}: cell {idx} closes a solution that was never opened")
         if kind == "single":
             cells.extend(_placeholder(label, titles))
             continue
-        cells.append(copy.deepcopy(cell))
+        cells.append(_student_cell(cell))
     if inside is not None:
         raise SolutionMarkupError(f"{name}: solution {inside!r} is never closed with solution-end")
     for cell in cells:

@@ -59,7 +59,8 @@ Project 1
     ``check_pairs(pairs)`` — the pair search by broadcasting, ``pairs(x, h)``;
     ``check_eos(eos)`` — ``eos(rho, e, gamma) -> (p, c)``, either sound speed of Eqn. 9;
     ``check_forces(forces)`` — Eqn. 2 with Pi = 0, ``forces(x, v, m, h, rho, p) -> (dvdt, dedt)``;
-    ``check_integrator_step(step)`` — ``step(x, v, e, dt, derivs) -> (x, v, e)``, Euler or leapfrog.
+    ``check_integrator_step(step)`` — ``step(x, v, e, dt, derivs) -> (x, v, e)``, Euler or leapfrog;
+    ``check_l1_error(l1_error)`` — ``l1_error(q, q_exact)``, the mean absolute error of chapter 7.
 Project 2
     ``check_density_3d``, ``check_forces_3d``, ``check_lattice_3d`` — the same on a 3-D lattice;
     ``check_gravity(gravity)`` — Eqns. 11-12, ``gravity(x, m, h) -> acc`` or ``(acc, phi)``;
@@ -67,6 +68,9 @@ Project 2
     ``check_relaxation(damping, stop)`` — the damping term and the stopping rule;
     ``check_collision_setup(setup)`` — centre-of-mass frame, mutual escape speed, impact
     parameter, spin; ``check_angular_momentum(L)`` — Eqn. 13 and the Fig. 5 table.
+
+:mod:`sphcourse.course.steps` lists the steps with their checks and the library's versions,
+and :func:`~sphcourse.course.steps.use_yours` is how a chapter picks yours or the library's.
 """
 from sphcourse.course.checks._common import SURFACE, CheckReport, Finding
 from sphcourse.course.checks.collision import check_angular_momentum, check_collision_setup
@@ -77,6 +81,7 @@ from sphcourse.course.checks.gradients import check_kernel_gradient
 from sphcourse.course.checks.gravity import check_gravity
 from sphcourse.course.checks.integrator import check_integrator_step
 from sphcourse.course.checks.kernels import check_kernel
+from sphcourse.course.checks.l1 import check_l1_error
 from sphcourse.course.checks.lattice3d import check_density_3d, check_forces_3d, check_lattice_3d
 from sphcourse.course.checks.pairs import check_pairs
 from sphcourse.course.checks.planet_io import check_planet_io
@@ -87,4 +92,4 @@ __all__ = ["CheckReport", "Finding", "check_kernel", "check_kernel_gradient", "c
            "check_density", "SURFACE",
            "check_pairs", "check_eos", "check_forces", "check_integrator_step", "check_density_3d",
            "check_forces_3d", "check_lattice_3d", "check_gravity", "check_planet_io", "check_relaxation",
-           "check_collision_setup", "check_angular_momentum"]
+           "check_collision_setup", "check_angular_momentum", "check_l1_error"]
