@@ -170,3 +170,11 @@ def test_l1_order_of_the_arguments():
 def test_l1_refuses_non_function():
     with pytest.raises(TypeError):
         check_l1_error(0.5)
+
+
+def test_instructor_page_lists_every_step():
+    from pathlib import Path
+    page = (Path(__file__).resolve().parent.parent / "book" / "instructor.md").read_text(encoding="utf-8")
+    for name, s in STEPS.items():
+        row = f"| `{name}` | {{doc}}`../notebooks/{s.chapter}` | `{s.signature}`"
+        assert row in page, f"book/instructor.md: no row for step {name!r} ({row})"
