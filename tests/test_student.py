@@ -1,5 +1,6 @@
 """`python -m sphcourse student-notebooks` removes solutions and outputs, rewrites the book's markup
 into plain Markdown, and writes notebooks that run from any folder."""
+import os
 import re
 import shlex
 import subprocess
@@ -246,29 +247,11 @@ def test_instructor_execute_command_runs_a_student_notebook(student_dir, tmp_pat
     notebook = Path(next(a for a in args if a.endswith(".ipynb")))
     (tmp_path / notebook.parent).mkdir(parents=True)
     (tmp_path / notebook).write_bytes((student_dir / notebook.name).read_bytes())
-    res = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    env = {k: v for k, v in os.environ.items() if k != "SPHCOURSE_EXPECT_SOLUTIONS"}   # a student's run
+    res = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=600, env=env)
     assert res.returncode == 0, f"{cmd}\n{res.stderr[-3000:]}"
     out = re.search(r"--output[= ](\S+)", cmd).group(1)
     executed = nbformat.read(tmp_path / notebook.parent / f"{out}.ipynb", as_version=4)
     assert any(c.get("outputs") for c in executed.cells if c.cell_type == "code")
     assert not any(o.output_type == "error" for c in executed.cells if c.cell_type == "code"
                    for o in c.outputs)
-
-
-@pytest.mark.needs_jit
-def test_student_chapter_11_runs_outside_the_course_folder(student_dir, tmp_path):
-    """Chapter 11 reads a shipped planet and the stored benchmark; written elsewhere, it still runs."""
-    from nbclient import NotebookClient
-
-    work = tmp_path / "elsewhere"
-    work.mkdir()
-    name = "11_planetary_collisions.ipynb"
-    (work / name).write_bytes((student_dir / name).read_bytes())
-    nb = nbformat.read(work / name, as_version=4)
-    client = NotebookClient(nb, timeout=600, kernel_name="python3",
-                            resources={"metadata": {"path": str(work)}})
-    client.execute()
-    printed = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.outputs)
-    assert "relaxed planet: 1035 particles" in printed
-    assert "particles per planet, measured" in printed          # the stored benchmark, found
-    assert (work / "_media").is_dir()                            # its movies, written beside it

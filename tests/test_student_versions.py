@@ -20,6 +20,11 @@ from sphcourse.course.student import TEMPLATE_TAG, student_notebook
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
+#: What a student version must print when it runs outside the course folder (the data it
+#: needs come from the installed package; its movies are written beside it).
+PRINTS = {"11_planetary_collisions.ipynb": ("relaxed planet: 1035 particles",
+                                             "particles per planet, measured")}
+WRITES = {"11_planetary_collisions.ipynb": ("_media",)}
 _USE = re.compile(r"""use_yours\(\s*["'](\w+)["']\s*,\s*(\w+)""")
 
 
@@ -79,7 +84,8 @@ def _execute(nb, folder: Path):
 
 @pytest.mark.parametrize("path", [p for p in NOTEBOOKS if _uses(_cells(p))], ids=lambda p: p.name)
 def test_student_version_runs_with_the_library_standing_in(path, tmp_path):
-    """Solutions removed: the notebook still runs, and every step says the library stood in."""
+    """Solutions removed, in a folder outside the course: the notebook still runs, and every step
+    says the library stood in."""
     nb = student_notebook(nbformat.read(path, as_version=4), path.name, where=path)
     assert _templates(nb.cells), f"{path.name}: the student version lost its templates"
     _execute(nb, tmp_path)
@@ -89,3 +95,7 @@ def test_student_version_runs_with_the_library_standing_in(path, tmp_path):
         assert (f"{step}: not written yet" in said or f"{step}: the library's" in said), \
             f"{path.name}: step {step} did not report that the library stood in"
     assert "passed its check; the cells below use yours" not in said
+    for text in PRINTS.get(path.name, ()):
+        assert text in said, f"{path.name}: {text!r} not printed"
+    for folder in WRITES.get(path.name, ()):
+        assert (tmp_path / folder).is_dir(), f"{path.name}: nothing written to {folder}/ beside it"
