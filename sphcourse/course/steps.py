@@ -222,6 +222,19 @@ def _gradient_check(fn):
     return checks.check_kernel_gradient(fn, W=kernel, dim=3)
 
 
+def _gravity_check(fn):
+    """check_gravity, and the step's form of the answer: the pair (acc, phi) the chapters unpack."""
+    report = checks.check_gravity(fn)
+    if report.ok:
+        x = np.array([[0.0, 0.0, 0.0], [1.0e6, 0.0, 0.0], [0.0, 2.0e6, 0.0]])
+        out = fn(x, np.full(3, 1.0e20), np.full(3, 1.0e5))
+        if not (isinstance(out, (tuple, list)) and len(out) == 2 and np.shape(out[1]) == (3,)):
+            report.problem("gravity-step-returns", "the step needs the pair (acc, phi), phi of shape (N,) "
+                           "(J/kg, one potential per particle): the chapters unpack it as "
+                           "acc, phi = gravity(x, m, h) and use phi for the energy")
+    return report
+
+
 def _step(name, chapter, signature, what, library, check):
     return name, Step(name, chapter, signature, what, library, check)
 
@@ -251,7 +264,7 @@ STEPS: dict[str, Step] = dict([
     _step("forces_3d", "09_gravity", "forces_3d(x, v, m, h, rho, p) -> (dvdt, dedt)",
           "the pressure force in 3-D (Eqn. 2, Pi = 0)", forces_3d, checks.check_forces_3d),
     _step("gravity", "09_gravity", "gravity(x, m, h) -> (acc, phi)",
-          "the softened gravity (Eqns. 11-12)", gravity, checks.check_gravity),
+          "the softened gravity (Eqns. 11-12)", gravity, _gravity_check),
     _step("read_planet", "10_building_a_planet", "read_planet(path)", "reading a Planet file",
           read_planet_file, lambda fn: checks.check_planet_io(read=fn)),
     _step("write_planet", "10_building_a_planet", "write_planet(path, x, v, m, rho, p)",
