@@ -6,7 +6,8 @@ the Sod run with ``run(make_scene("sod-lab"))`` and the planet step with a libra
 scene of the same effects. Both must agree to round-off; the tolerances below are about
 a hundred times the differences measured when the page was written, which are given
 next to each of them. A planted mistake (the 1/2 of the energy equation dropped) must
-be caught by the same comparison, and the solver cells must stay short.
+be caught by the same comparison, and the solver cells must stay short, with no code line
+of the page wider than the built site's code column (88 characters).
 """
 from __future__ import annotations
 
@@ -25,6 +26,7 @@ from sphcourse.solver.kernels import get_kernel
 NOTEBOOK = Path(__file__).resolve().parent.parent / "notebooks" / "13_whole_solver.ipynb"
 PARTS = ("# Part 1", "# Part 2")
 MAX_LINES = 250
+MAX_WIDTH = 88         # wider code lines scroll sideways on the built site
 
 
 def _code_cells() -> list[str]:
@@ -77,8 +79,15 @@ def test_the_solver_fits_on_one_page():
         cells = _solver_cells(part)
         assert cells, f"no code cell of {NOTEBOOK.name} starts with {part!r}"
         counts[part] = sum(1 for src in cells for line in src.splitlines() if line.strip())
-    # 66 + 38 non-blank lines when the page was written
+    # 66 + 38 non-blank lines when the page was written, 73 + 39 once reflowed to MAX_WIDTH
     assert sum(counts.values()) <= MAX_LINES, counts
+
+
+def test_no_code_line_is_wider_than_the_page():
+    too_wide = [f"code cell {n}, line {k}: {len(line)} characters"
+                for n, src in enumerate(_code_cells(), start=1)
+                for k, line in enumerate(src.splitlines(), start=1) if len(line) > MAX_WIDTH]
+    assert not too_wide, f"{NOTEBOOK.name}, lines over {MAX_WIDTH} characters: {too_wide}"
 
 
 def test_the_page_defines_every_piece(page):
