@@ -82,12 +82,13 @@ def _execute(nb, folder: Path):
     return nb
 
 
-@pytest.mark.parametrize("path", [p for p in NOTEBOOKS if _uses(_cells(p))], ids=lambda p: p.name)
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
 def test_student_version_runs_with_the_library_standing_in(path, tmp_path):
-    """Solutions removed, in a folder outside the course: the notebook still runs, and every step
-    says the library stood in."""
+    """Solutions removed, in a folder outside the course: every notebook still runs, and every
+    step it reaches says the library stood in."""
     nb = student_notebook(nbformat.read(path, as_version=4), path.name, where=path)
-    assert _templates(nb.cells), f"{path.name}: the student version lost its templates"
+    assert len(_templates(nb.cells)) == len(_templates(_cells(path))), \
+        f"{path.name}: the student version lost templates"
     _execute(nb, tmp_path)
     said = "\n".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
                      for o in c.outputs if o.output_type == "stream")
