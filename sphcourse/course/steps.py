@@ -90,7 +90,11 @@ def leapfrog_step(x, v, e, dt, derivs):
     r"""One kick-drift-kick leapfrog step; ``derivs(x, v, e)`` returns ``(dvdt, dedt)``.
 
     The second force evaluation uses the predicted :math:`v^{n+1/2} + \tfrac{\Delta t}{2}a^n`
-    (and the same for e), as chapter 4 and the library's integrator do.
+    (and the same for e), as the library's integrator does. Unlike the engine, which
+    evaluates the rates once per step and starts each step with the rates computed after the
+    previous drift, this step calls ``derivs`` at its start as well; a ``derivs`` that hands
+    back its last answer at unchanged positions (chapter 4's ``reuse_last``) makes a run of
+    these steps the engine's to round-off.
     """
     a, dedt = derivs(x, v, e)
     v_half = v + 0.5 * dt * a
