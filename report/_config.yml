@@ -1,6 +1,6 @@
 # Jupyter Book 1.x configuration of the lab report templates (builds without a network).
-#   python -m sphcourse figures project1 report/figures/project1   # the reference figures
-#   python -m sphcourse figures project2 report/figures/project2
+#   python -m sphcourse figures project1 report/figures/project1 --run runs/viscous   # from your runs
+#   python -m sphcourse figures project2 report/figures/project2 --run runs/p2
 #   jupyter-book build report/                    # HTML: report/_build/html/index.html
 #   jupyter-book build report/ --builder latex    # LaTeX: report/_build/latex/report.tex
 title: "SPH lab reports"

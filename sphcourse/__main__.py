@@ -5,12 +5,14 @@ Commands
 list
     Print every built-in scene with a one-line description.
 run SCENE [--set name=value ...] --output DIR [--overwrite] [--checkpoint-every K] [--progress]
-    Run a scene; write DIR/final.npz, DIR/summary.json, DIR/history.csv (energies,
-    momentum and angular momentum at every step) and DIR/profiles.png (3-D:
-    also DIR/PlanetNNNN.dat). With --checkpoint-every K a checkpoint of the whole state
-    is written every K steps to DIR/checkpoints/ (``--snapshot-every`` is a deprecated
-    name of the same option); a run that goes unstable writes
-    its last good state to DIR/last_good.npz and the cause to DIR/unstable.json.
+    Run a scene; write the run folder DIR (:mod:`sphcourse.course.run_folder`):
+    DIR/final.npz, DIR/summary.json, DIR/history.csv (energies, momentum and angular
+    momentum at every step) and DIR/profiles.png (3-D: also DIR/PlanetNNNN.dat; a
+    scene that keeps snapshots, e.g. ``--set snapshot_every=2``: also DIR/snapshots.npz).
+    With --checkpoint-every K a checkpoint of the whole state is written every K steps
+    to DIR/checkpoints/ (``--snapshot-every`` is a deprecated name of the same option);
+    a run that goes unstable writes its last good state to DIR/last_good.npz and the
+    cause to DIR/unstable.json.
 run --resume DIR
     Continue an interrupted run from its last checkpoint (same result as an
     uninterrupted run, bit for bit).
@@ -19,9 +21,11 @@ student-notebooks OUTDIR [--source DIR] [--zip FILE]
     book's MyST markup as plain Markdown) into OUTDIR; with --zip also all of them as one zip.
 make-planet N OUTDIR [--method sea|lattice] [--overwrite]
     Write a Jupiter-like n = 1 polytrope of about N particles as OUTDIR/PlanetNNNN.dat.
-figures project1|project2 OUTDIR [--no-stamp] [--overwrite] [--quick]
+figures project1|project2 OUTDIR [--run DIR ...] [--no-stamp] [--overwrite] [--quick]
     Write a project's report figures (PDF + 300 dpi PNG, provenance in their metadata
-    and stamped under each), its movies (mp4 + GIF), results.md and manifest.json.
+    and stamped under each), its movies (mp4 + GIF), results.md and manifest.json: from
+    the course's reference runs, or with --run from the saved run folder(s) DIR (yours;
+    the figures a saved run cannot give are skipped, each with a line saying which run would).
 swift-export SCENE OUTDIR [--set name=value ...] [--threads N] [--overwrite]
     Write a 3-D scene as SWIFT initial conditions (OUTDIR/SCENE.hdf5) and its SWIFT
     parameter file (OUTDIR/SCENE.yml); print the configure and run command lines.
@@ -38,7 +42,6 @@ import argparse
 import json
 import shutil
 import sys
-import tempfile
 from pathlib import Path
 
 
@@ -86,61 +89,6 @@ def _jsonable(obj):
     from sphcourse.course.study import _jsonable as jsonable  # numpy scalars and arrays to JSON types
 
     return jsonable(obj)
-
-
-def _write_history(path, history):
-    """The conserved quantities against time, one row per step, as CSV (SI units)."""
-    import numpy as np
-
-    cols = [("t", history["t"])]
-    cols += [(k, history[k]) for k in ("E_kinetic", "E_internal", "E_potential", "E_total", "mass")]
-    p = np.asarray(history["momentum"])
-    cols += [(f"p_{'xyz'[c]}", p[:, c]) for c in range(p.shape[1])]
-    L = np.asarray(history["angular_momentum"])
-    names = ("L_z",) if L.shape[1] == 1 else ("L_x", "L_y", "L_z")[:L.shape[1]]
-    cols += [(n, L[:, c]) for c, n in enumerate(names)]
-    data = np.column_stack([c for _, c in cols])
-    np.savetxt(path, data, delimiter=",", header=",".join(n for n, _ in cols), comments="",
-               fmt="%.17g")
-
-
-def _write_results(out, scene, result, summary, tmp_parent):
-    """Write final.npz, summary.json, history.csv, the profile plot (and a Planet file in 3-D) into ``out``.
-
-    Everything is written into a temporary folder first; then either that folder
-    becomes ``out`` (a fresh output) or each file is moved into ``out`` (a run with
-    checkpoints, whose folder already exists) — a crash never leaves half a file.
-    """
-    import numpy as np
-
-    from sphcourse.course.plotting import plot_profiles, plot_radial
-
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=tmp_parent))
-    try:
-        st = result.state
-        np.savez(tmp / "final.npz", t=result.t, **{k: st[k] for k in ("x", "v", "m", "rho", "p", "e", "h")
-                                                   if k in st})
-        (tmp / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
-        _write_history(tmp / "history.csv", result.history)
-        if scene.particles.dim == 3 and "p" in st:     # the settled body, as a Planet file
-            from sphcourse.io.planet_file import Planet, write_planet
-
-            write_planet(Planet(x=st["x"], v=st["v"], m=st["m"], rho=st["rho"], p=st["p"]),
-                         tmp / f"Planet{scene.particles.n}.dat",
-                         comment=f"sphcourse run {scene.name} at t = {result.t:.6g} s")
-        fig = plot_profiles(result) if scene.particles.dim == 1 else plot_radial(result)
-        fig.savefig(tmp / "profiles.png", dpi=120)
-        if out.exists() and (out / "run.json").exists():
-            for f in tmp.iterdir():
-                f.replace(out / f.name)
-            tmp.rmdir()
-        else:
-            if out.exists():
-                shutil.rmtree(out)
-            tmp.rename(out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
 
 
 def _progress_bar(scene, enabled):
@@ -195,7 +143,7 @@ def _cmd_run(args):
 
     matplotlib.use("Agg")
 
-    from sphcourse.course.analysis import l1_errors, oscillation_measure
+    from sphcourse.course.run_folder import run_summary, write_run_folder
     from sphcourse.scenes import make_scene
     from sphcourse.solver.engine import Checkpoints, SimulationUnstable, latest_checkpoint, run
 
@@ -253,15 +201,10 @@ def _cmd_run(args):
     finally:
         if bar is not None:
             bar.close()
-    summary = result.summary()
-    summary["l1_errors"] = l1_errors(result)
+    summary = run_summary(result, settings=settings)
     if resume_from is not None:
         summary["resumed_from"] = resume_from.name
-    if scene.exact is not None:
-        summary["oscillation_measure_v"] = oscillation_measure(result)
-        summary["comparison_window"] = list(scene.window)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    _write_results(out, scene, result, summary, out.parent)
+    write_run_folder(out, result, summary)
     errs = summary["l1_errors"]
     print(f"{scene.name}: {result.steps} steps to t = {result.t:.4g} in {result.wall_time:.3f} s; "
           f"energy drift {result.energy_drift():.2e}")
@@ -292,9 +235,13 @@ def _cmd_figures(args):
     from sphcourse.course.figures import timed
 
     files, seconds = timed(args.project, args.outdir, stamp=args.stamp, overwrite=args.overwrite,
-                           quick=args.quick, progress=sys.stderr.isatty())
+                           quick=args.quick, progress=sys.stderr.isatty(), runs=args.run)
     for f in files:
         print(f)
+    if args.run is not None:         # what the saved runs could not give, and which run would
+        manifest = json.loads((Path(args.outdir) / "manifest.json").read_text())
+        for skip in manifest["skipped"]:
+            print(f"skipped {skip['name']}: {skip['why']}" + (f"; {skip['how']}" if skip["how"] else ""))
     print(f"{args.project}: {len(files)} files in {seconds:.1f} s", file=sys.stderr)
     return 0
 
@@ -402,6 +349,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="replace this set's files in a folder that already holds files")
     p.add_argument("--quick", action="store_true",
                    help="project2: shortened runs, a preview of the layout (not for a report)")
+    p.add_argument("--run", action="append", type=Path, metavar="DIR", default=None,
+                   help="draw the figures from your saved run folder DIR (from `run --output DIR` or "
+                        "save_run; repeatable; a folder of run folders counts as each) instead of the "
+                        "course's reference runs")
     p.set_defaults(func=_cmd_figures)
     p = sub.add_parser("swift-export",
                        help="write a 3-D scene as SWIFT initial conditions and a SWIFT parameter file")

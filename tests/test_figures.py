@@ -1,5 +1,7 @@
-"""`python -m sphcourse figures`: every file of both projects, with its provenance; the report
-templates build with them.
+"""`python -m sphcourse figures`: every file of both projects' reference figures, with its
+provenance; the report templates build as a fresh clone has them (without figures). The
+figures drawn from a student's saved runs (``--run``) are tested in tests/test_run_folder.py
+and tests/test_report_from_run.py.
 
 Project 2 runs in full when the chapters' runs are in the run cache (CI builds the book
 first with the same ``SPHCOURSE_CACHE``, so the figures reuse the book's runs) and with
@@ -243,24 +245,39 @@ def test_git_revision_outside_a_checkout(tmp_path):
     assert rev == "unknown" or re.fullmatch(r"[0-9a-f]{12}(\+modified)?", rev)
 
 
-def test_report_templates_build_with_the_figures(project1_dir, project2_dir, tmp_path):
-    """`jupyter-book build report/` (HTML, warnings as errors) with both sets of figures."""
+def build_report(book, cwd):
+    """`jupyter-book build BOOK -W -n --keep-going` (HTML); the completed process."""
+    return subprocess.run([sys.executable, "-c", "from jupyter_book.cli.main import main; main()",
+                           "build", str(book), "-W", "-n", "--keep-going"],
+                          capture_output=True, text=True, cwd=cwd, timeout=300)
+
+
+def page_text(path):
+    """The text of a built HTML page's main part, tags removed."""
+    import html
+
+    page = Path(path).read_text()
+    return page, html.unescape(re.sub(r"<[^>]+>", "", page[page.index("<main"):page.index("</main>")]))
+
+
+def test_report_templates_build_from_a_fresh_clone(tmp_path):
+    """`jupyter-book build report/` (HTML, warnings as errors) as a fresh clone has it: no figures.
+
+    The templates hold no figure: each figure's place is a box saying what it shows and
+    the command that draws it from the student's own run.
+    """
     book = tmp_path / "report"
     shutil.copytree(ROOT / "report", book, ignore=shutil.ignore_patterns("_build", "figures"))
     # the report's MathJax helper finds the course's book/_ext two levels up
     shutil.copytree(ROOT / "book" / "_ext", tmp_path / "book" / "_ext")
-    (book / "figures").mkdir()
-    shutil.copytree(project1_dir, book / "figures" / "project1")
-    shutil.copytree(project2_dir[0], book / "figures" / "project2")
-    res = subprocess.run([sys.executable, "-c", "from jupyter_book.cli.main import main; main()",
-                          "build", str(book), "-W", "-n", "--keep-going"],
-                         capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    res = build_report(book, tmp_path)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     html = book / "_build" / "html"
-    p1 = (html / "project1.html").read_text()
-    p2 = (html / "project2.html").read_text()
-    for section in ("Introduction", "Theory", "Results", "Discussion", "Conclusion", "Appendix"):
-        assert f">{section}<" in p1 and f">{section}<" in p2
-    assert "sod_comparison.png" in p1 and "collision_glancing.png" in p2
-    assert "shock_tube.mp4" in p1 and "L1(ρ)" in p1                # the movie link and the table
+    for project in ("project1", "project2"):
+        page, text = page_text(html / f"{project}.html")
+        for section in ("Introduction", "Theory", "Results", "Discussion", "Conclusion", "Appendix"):
+            assert f">{section}<" in page
+        assert "<img" not in page and "<video" not in page                    # no figure at all
+        assert text.count("Your figure:") == len(F.FIGURE_SETS[project].figures)
+        assert f"python -m sphcourse figures {project} report/figures/{project} --overwrite --run" in text
     assert (html / "_static" / "mathjax" / "es5" / "tex-chtml.js").is_file()   # math offline

@@ -11,8 +11,12 @@
     The stress suite: hard runs and the numbers measured on them.
 :mod:`~sphcourse.course.plotting`, :mod:`~sphcourse.course.render`
     Profiles, column density and slice images, animations.
-:mod:`~sphcourse.course.figures`
-    The report figures of both projects, with their provenance.
+:mod:`~sphcourse.course.figures`, :mod:`~sphcourse.course.own_figures`
+    The report figures of both projects, with their provenance: from the course's
+    reference runs, or from the student's saved runs.
+:mod:`~sphcourse.course.run_folder`
+    Run folders: a finished run on disk (``run --output DIR``, :func:`~sphcourse.course.run_folder.save_run`)
+    and read back, with whose code its effects were.
 :mod:`~sphcourse.course.student`
     Student versions of the notebooks (solutions removed).
 

@@ -4,9 +4,11 @@ r"""Print-quality figures and movies of the two projects, for the lab reports.
 
     python -m sphcourse figures project1 OUTDIR [--no-stamp] [--overwrite] [--quick]
     python -m sphcourse figures project2 OUTDIR [--no-stamp] [--overwrite] [--quick]
+    python -m sphcourse figures project1 OUTDIR --run DIR [--run DIR ...] [--no-stamp] [--overwrite]
 
-Each command runs the course's reference simulations of one project and writes
-into ``OUTDIR``
+Each command runs the course's reference simulations of one project (or, with
+``--run``, reads the student's saved run folders: :mod:`sphcourse.course.own_figures`)
+and writes into ``OUTDIR``
 
 * every figure twice, ``NAME.pdf`` (vector, for LaTeX) and ``NAME.png`` (300 dpi),
   with labelled axes (quantity and unit);
@@ -34,9 +36,14 @@ runs, and otherwise computes them (about two minutes on two cores). ``quick=True
 file is written, as a preview of the layout — not for a report (the provenance and
 the stamp say "quick preview").
 
-The figures are the *reference* results of the course's library. In a report they
-show what a correct code gives; a student's own results belong next to them,
-labelled as such.
+Without ``--run`` the figures are the *reference* results of the course's library:
+what a correct code gives, not a student's results. A report shows the student's own,
+drawn with ``--run`` from their saved runs; for those, each run's provenance record
+also says whose code its effects were (``code``: ``library``, ``student`` or
+``student and library``; ``student_effects``; ``author`` where recorded; the
+``run_folder``), the stamp names it, the PDF/PNG ``Author`` is the student (where
+recorded), and ``manifest.json`` has ``"source": "saved runs"`` and lists under
+``skipped`` each figure the runs could not give, with the run that would.
 """
 from __future__ import annotations
 
@@ -147,11 +154,47 @@ def _kv_pairs(prov):
                              "N": "n/a", "integrator": "n/a"}]
     parts = []
     for r in runs:
-        parts.append(f"scene={r['scene']}; kernel={r['kernel']}; N={r['N']}; integrator={r['integrator']}")
+        parts.append(f"scene={r['scene']}; kernel={r['kernel']}; N={r['N']}; integrator={r['integrator']}"
+                     + _code_pairs(r))
     tail = f"sphcourse={prov['sphcourse_version']}; git={prov['git_revision']}"
     if prov.get("quick"):
         tail += "; quick preview (shortened runs)"
     return parts, tail
+
+
+def _code_pairs(run):
+    """``"; code=student; student_effects=a,b; author=..."`` for a saved run, ``""`` for a reference run."""
+    if "code" not in run:
+        return ""
+    text = f"; code={run['code']}"
+    if run.get("student_effects"):
+        text += f"; student_effects={','.join(run['student_effects'])}"
+    if run.get("author"):
+        text += f"; author={run['author']}"
+    return text
+
+
+def _whose(run):
+    """How the stamp names the code of a run: ``"library code"``, ``"student code (A. Student)"``."""
+    if "code" not in run:
+        return ""
+    if run["code"] == "library":
+        return "library code"
+    by = f" by {run['author']}" if run.get("author") else ""
+    rest = " + library" if run["code"] != "student" else ""
+    return f"student code{by}: {', '.join(run['student_effects'])}{rest}"
+
+
+def _author_of(prov):
+    """The PDF/PNG ``Author``: the reference runs, or whose code the saved runs shown are."""
+    if prov.get("source") != "saved runs":
+        return "sphcourse reference run"
+    runs = prov["runs"]
+    if not runs:
+        return "no run (exact solution or theory only)"
+    authors = list(dict.fromkeys(r["author"] for r in runs if r.get("author")))
+    codes = list(dict.fromkeys(r["code"] for r in runs))
+    return (", ".join(authors) + " " if authors else "") + f"(saved runs: {', '.join(codes)} code)"
 
 
 def _one_line(prov):
@@ -165,11 +208,12 @@ def _stamp_text(prov):
     if runs:
         groups = {}
         for r in runs:
-            groups.setdefault((r["kernel"], r["N"], r["integrator"]), []).append(r["scene"])
+            groups.setdefault((r["kernel"], r["N"], r["integrator"], _whose(r)), []).append(r["scene"])
         items = []
-        for (kernel, n, integ), scenes in groups.items():
+        for (kernel, n, integ, whose), scenes in groups.items():
             names = list(dict.fromkeys(scenes))
-            items.append(f"{', '.join(names)}: {kernel} kernel, N = {n}, {integ}")
+            items.append(f"{', '.join(names)}: {kernel} kernel, N = {n}, {integ}"
+                         + (f", {whose}" if whose else ""))
         what = "; ".join(items)
     else:
         what = f"{prov.get('kernel', 'n/a')} kernel (no simulation)"
@@ -192,18 +236,27 @@ class Written:
 
 
 class _Writer:
-    def __init__(self, outdir, project, stamp, quick):
+    def __init__(self, outdir, project, stamp, quick, run_folders=None):
         self.outdir = Path(outdir)
         self.project = project
         self.stamp = stamp
         self.quick = quick
         self.outputs = []
+        #: outputs not made from saved runs: {"name", "why", "how"} (see :meth:`skip`)
+        self.skipped = []
+        own = run_folders is not None
         self.context = {"sphcourse_version": _version(), "git_revision": git_revision(),
                         "code_hash": _code_hash(),
                         "created_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
                         "quick": bool(quick),
+                        "source": "saved runs" if own else "course reference runs",
                         "command": f"python -m sphcourse figures {project}"
-                                   + (" --quick" if quick else "")}
+                                   + (" --quick" if quick else "")
+                                   + "".join(f" --run {f}" for f in (run_folders or []))}
+
+    def skip(self, name, why, how):
+        """Record that output ``name`` was not made: ``why``, and ``how`` to get it."""
+        self.skipped.append({"name": name, "why": why, "how": how})
 
     def provenance(self, name, runs, extra=None):
         return provenance_of(name, self.project, runs, self.context, extra)
@@ -219,12 +272,12 @@ class _Writer:
         title = caption.split(". ")[0].rstrip(".")
         if self.stamp:
             _add_stamp(fig, _stamp_text(prov))
-        pdf_meta = {"Title": title, "Author": "sphcourse reference run",
+        pdf_meta = {"Title": title, "Author": _author_of(prov),
                     "Subject": line, "Keywords": "; ".join(parts + [tail]),
                     "Creator": f"sphcourse {prov['sphcourse_version']} (git {prov['git_revision']}): "
                                f"{self.context['command']}",
                     PROVENANCE_KEY: blob}
-        png_meta = {"Title": title, "Author": "sphcourse reference run", "Description": line,
+        png_meta = {"Title": title, "Author": _author_of(prov), "Description": line,
                     "Keywords": "; ".join(parts + [tail]),
                     "Software": f"sphcourse {prov['sphcourse_version']} (git {prov['git_revision']})",
                     PROVENANCE_KEY: blob}
@@ -262,6 +315,8 @@ class _Writer:
                 "outputs": [{"name": o.name, "kind": o.kind, "files": o.files, "caption": o.caption,
                              "provenance": o.provenance} for o in self.outputs],
                 "results": results}
+        if self.context["source"] == "saved runs":
+            data["skipped"] = self.skipped
         (self.outdir / "manifest.json").write_text(json.dumps(data, indent=2) + "\n")
 
 
@@ -446,18 +501,38 @@ def _viscosity_setting_runs(runs: _SodRuns) -> tuple[dict, list]:
 
 def figure_viscosity_settings(w: _Writer, runs: _SodRuns) -> None:
     """``viscosity_settings``: contact and shock for five viscosity settings (discussion)."""
+    results, infos = _viscosity_setting_runs(runs)
+    fig = plot_viscosity_settings([(f"α = {a}, β = {b}", res) for (a, b), res in results.items()],
+                                  "contact and shock at t = 0.2 s for five viscosity settings")
+    w.figure(fig, "viscosity_settings", "Contact and shock at t = 0.2 s for five settings of the "
+             "viscosity parameters (alpha_Pi, beta_Pi), against the exact solution.", infos)
+
+
+def plot_viscosity_settings(labelled: list, title: str):
+    """Density and velocity at the contact and the shock of several Table 1 runs, with the exact solution.
+
+    Parameters
+    ----------
+    labelled : list of (str, run)
+        Legend label and run (a RunResult, or a saved run); the exact solution is the first run's.
+    title : str
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     import matplotlib.pyplot as plt
 
     from sphcourse.course.analysis import profiles
 
-    results, infos = _viscosity_setting_runs(runs)
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
-    for (a, b), res in results.items():
+    for label, res in labelled:
         prof = profiles(res)
-        axes[0].plot(prof["x"], prof["rho"], ".", ms=2, label=f"α = {a}, β = {b}")
-        axes[1].plot(prof["x"], prof["v"], ".", ms=2, label=f"α = {a}, β = {b}")
+        axes[0].plot(prof["x"], prof["rho"], ".", ms=2, label=label)
+        axes[1].plot(prof["x"], prof["v"], ".", ms=2, label=label)
+    first = labelled[0][1]
     xs = np.linspace(0.05, 0.4, 701)
-    ex = runs.viscous.scene.exact(xs, runs.viscous.t)
+    ex = first.scene.exact(xs, first.t)
     axes[0].plot(xs, ex.rho, "k-", lw=1, label="exact")
     axes[1].plot(xs, ex.u, "k-", lw=1, label="exact")
     axes[0].set(xlabel="position $x$ (m)", ylabel=r"density $\rho$ (kg m$^{-1}$)", xlim=(0.05, 0.4),
@@ -465,10 +540,9 @@ def figure_viscosity_settings(w: _Writer, runs: _SodRuns) -> None:
     axes[1].set(xlabel="position $x$ (m)", ylabel=r"velocity $v$ (m s$^{-1}$)", xlim=(0.05, 0.4),
                 ylim=(-0.05, 0.9))
     axes[1].legend(fontsize=7)
-    fig.suptitle("contact and shock at t = 0.2 s for five viscosity settings")
+    fig.suptitle(title)
     fig.tight_layout()
-    w.figure(fig, "viscosity_settings", "Contact and shock at t = 0.2 s for five settings of the "
-             "viscosity parameters (alpha_Pi, beta_Pi), against the exact solution.", infos)
+    return fig
 
 
 def figure_sod_classic(w: _Writer, runs: _SodRuns) -> None:
@@ -481,68 +555,95 @@ def figure_sod_classic(w: _Writer, runs: _SodRuns) -> None:
              [runs.infos["classic"]])
 
 
-def figure_wave_diagram(w: _Writer) -> None:
-    """``wave_diagram``: the wave paths of the Table 1 Riemann problem's exact solution (theory)."""
+def figure_wave_diagram(w: _Writer, states: tuple | None = None, problem: str = "the Table 1 problem",
+                        t_end: float = 0.2) -> None:
+    """``wave_diagram``: the wave paths of a Riemann problem's exact solution (theory).
+
+    ``states`` is ``(left, right, gamma)``, each state (rho, u, p); default the manual's
+    Table 1 with gamma = 1.4.
+    """
     import matplotlib.pyplot as plt
 
     from sphcourse.exact.riemann import wave_speeds
     from sphcourse.scenes import TABLE1_LEFT, TABLE1_RIGHT
 
-    speeds = wave_speeds(TABLE1_LEFT, TABLE1_RIGHT, gamma=1.4)
-    t = np.linspace(0, 0.2, 2)
+    left, right, gamma = states if states is not None else (TABLE1_LEFT, TABLE1_RIGHT, 1.4)
+    speeds = wave_speeds(tuple(left), tuple(right), gamma=gamma)
+    t = np.linspace(0, t_end, 2)
     fig, ax = plt.subplots(figsize=(6.4, 4))
     for nm, s in speeds.items():
         style = {"contact": "k--", "right_shock": "r-", "left_shock": "r-"}.get(nm, "b-")
         ax.plot(s * t, t, style, label=f"{nm.replace('_', ' ')}: {s:+.3f} m/s")
     for s in np.linspace(speeds["left_head"], speeds["left_tail"], 6)[1:-1]:
         ax.plot(s * t, t, "b-", lw=0.4)
-    ax.set(xlabel="position $x$ (m)", ylabel="time $t$ (s)", xlim=(-0.4, 0.4), ylim=(0, 0.2),
-           title="wave diagram of the Table 1 problem (exact solution)")
+    ax.set(xlabel="position $x$ (m)", ylabel="time $t$ (s)", xlim=(-0.4, 0.4), ylim=(0, t_end),
+           title=f"wave diagram of {problem} (exact solution)")
     ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
-    w.figure(fig, "wave_diagram", "Wave diagram of the Table 1 Riemann problem: rarefaction fan, "
-             "contact and shock paths of the exact solution.", [],
+    w.figure(fig, "wave_diagram", f"Wave diagram of {problem.replace('problem', 'Riemann problem')}: "
+             "rarefaction fan, contact and shock paths of the exact solution.", [],
              kernel="n/a (exact solution only)")
 
 
 def movie_shock_tube(w: _Writer, runs: _SodRuns) -> None:
     """``shock_tube``: movie of both Table 1 runs from t = 0 to 0.2 s against the exact solution."""
+    anim = animate_shock_tubes([("SPH, viscosity on", runs.viscous, {"ms": 3}),
+                                (r"SPH, $\Pi_{ij} = 0$", runs.inviscid, {"ms": 2, "alpha": 0.6})],
+                               "Table 1 shock tube")
+    w.movie(anim, "shock_tube", "The Table 1 shock tube from t = 0 to 0.2 s, with and without "
+            "viscosity, against the exact solution (density and velocity).",
+            [runs.infos["viscous"], runs.infos["inviscid"]], fps=7)
+
+
+def animate_shock_tubes(labelled: list, title: str, n_frames: int = 14):
+    """An animation of shock-tube runs' density and velocity against the exact solution.
+
+    Parameters
+    ----------
+    labelled : list of (str, run, dict)
+        Legend label, run (a RunResult or a saved run, with snapshots) and the marker style;
+        the frames are about ``n_frames`` of the first run's snapshots, the other runs show
+        their snapshot nearest in time, and the exact solution is the first run's.
+    title : str
+        Each frame's title is ``title`` and the time.
+    n_frames : int
+
+    Returns
+    -------
+    matplotlib.animation.FuncAnimation
+    """
     import matplotlib.pyplot as plt
     from matplotlib.animation import FuncAnimation
 
     from sphcourse.course.analysis import profiles
-    from sphcourse.exact.riemann import exact_solution
-    from sphcourse.scenes import TABLE1_LEFT, TABLE1_RIGHT
 
-    viscous, inviscid = runs.viscous, runs.inviscid
+    first = labelled[0][1]
     xs = np.linspace(-0.6, 0.6, 1201)
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
-    dots_v = [ax.plot([], [], ".", ms=3, label="SPH, viscosity on")[0] for ax in axes]
-    dots_i = [ax.plot([], [], ".", ms=2, alpha=0.6, label=r"SPH, $\Pi_{ij} = 0$")[0] for ax in axes]
+    dots = [[ax.plot([], [], ".", label=label, **style)[0] for ax in axes] for label, _, style in labelled]
     lines = [ax.plot([], [], "k-", lw=1, label="exact")[0] for ax in axes]
     axes[0].set(xlim=(-0.6, 0.6), ylim=(0, 1.15), xlabel="position $x$ (m)",
                 ylabel=r"density $\rho$ (kg m$^{-1}$)")
     axes[1].set(xlim=(-0.6, 0.6), ylim=(-0.2, 1.0), xlabel="position $x$ (m)",
                 ylabel=r"velocity $v$ (m s$^{-1}$)")
     axes[0].legend(loc="upper right", fontsize=7)
-    title = fig.suptitle("")
+    heading = fig.suptitle("")
     fig.tight_layout()
 
     def frame(k):
-        sv, si = viscous.snapshots[k], inviscid.snapshots[k]
-        pv, pi = profiles(viscous, snapshot=sv), profiles(inviscid, snapshot=si)
-        ex = exact_solution(xs, max(sv["t"], 1e-12), left=TABLE1_LEFT, right=TABLE1_RIGHT)
-        for dv, di, line, f, qq in zip(dots_v, dots_i, lines, ("rho", "v"), (ex.rho, ex.u), strict=True):
-            dv.set_data(pv["x"], pv[f])
-            di.set_data(pi["x"], pi[f])
-            line.set_data(xs, qq)
-        title.set_text(f"Table 1 shock tube, t = {sv['t']:.3f} s")
-        return dots_v + dots_i + lines
+        t = first.snapshots[k]["t"]
+        ex = first.scene.exact(xs, max(t, 1e-12))
+        for (_, res, _), pair in zip(labelled, dots, strict=True):
+            snap = min(res.snapshots, key=lambda s: abs(s["t"] - t))
+            prof = profiles(res, snapshot=snap)
+            for d, f in zip(pair, ("rho", "v"), strict=True):
+                d.set_data(prof["x"], prof[f])
+        for line, q in zip(lines, (ex.rho, ex.u), strict=True):
+            line.set_data(xs, q)
+        heading.set_text(f"{title}, t = {t:.3f} s")
+        return [d for pair in dots for d in pair] + lines
 
-    anim = FuncAnimation(fig, frame, frames=_frame_picks(len(viscous.snapshots), 14), blit=False)
-    w.movie(anim, "shock_tube", "The Table 1 shock tube from t = 0 to 0.2 s, with and without "
-            "viscosity, against the exact solution (density and velocity).",
-            [runs.infos["viscous"], runs.infos["inviscid"]], fps=7)
+    return FuncAnimation(fig, frame, frames=_frame_picks(len(first.snapshots), n_frames), blit=False)
 
 
 def table_project1_results(w: _Writer, runs: _SodRuns) -> list[dict]:
@@ -724,13 +825,33 @@ def figure_planet_profile(w: _Writer, runs: _PlanetRuns) -> None:
 
 def figure_planet_relaxation(w: _Writer, runs: _PlanetRuns) -> None:
     """``planet_relaxation``: radius, core density and kinetic/binding energy against time."""
+    t_dyn = runs.t_dyn
+    fig = plot_planet_relaxation([("left alone", runs.free), ("with damping", runs.relax)], t_dyn)
+    w.figure(fig, "planet_relaxation", f"The planet left alone rings; with damping it settles. "
+             f"Radius, core density and kinetic/binding energy against time "
+             f"(t_dyn = {t_dyn:.0f} s).", [runs.infos["free"], runs.infos["relax"]])
+
+
+def plot_planet_relaxation(labelled: list, t_dyn: float):
+    """Radius holding 90 % of the mass, core density and E_kin / |E_pot| of planet runs against time.
+
+    Parameters
+    ----------
+    labelled : list of (str, run)
+        Legend label and run (a ``cached_run`` record or a saved run, with snapshots).
+    t_dyn : float
+        The planet's dynamical time (s), the unit of the time axes.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     import matplotlib.pyplot as plt
 
     from sphcourse.course.analysis import body_history
 
-    t_dyn = runs.t_dyn
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
-    for rec, label in ((runs.free, "left alone"), (runs.relax, "with damping")):
+    for label, rec in labelled:
         bh = body_history(rec.snapshots, rec.state["m"])
         h = rec.history
         axes[0].plot(bh["t"] / t_dyn, bh["r90"] / bh["r90"][0], label=label)
@@ -749,9 +870,7 @@ def figure_planet_relaxation(w: _Writer, runs: _PlanetRuns) -> None:
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    w.figure(fig, "planet_relaxation", f"The planet left alone rings; with damping it settles. "
-             f"Radius, core density and kinetic/binding energy against time "
-             f"(t_dyn = {t_dyn:.0f} s).", [runs.infos["free"], runs.infos["relax"]])
+    return fig
 
 
 def figure_planet_rendering(w: _Writer, runs: _PlanetRuns) -> None:
@@ -1073,7 +1192,8 @@ def _move_outputs(tmp: Path, outdir: Path, names: list[str]) -> list[Path]:
 
 
 def make_figures(project: str, outdir: str | Path, stamp: bool = True, overwrite: bool = False,
-                 quick: bool = False, progress: bool = False) -> list[Path]:
+                 quick: bool = False, progress: bool = False,
+                 runs: list[str | Path] | None = None) -> list[Path]:
     """Write the figures, movies, ``results.md`` and ``manifest.json`` of ``project`` into ``outdir``.
 
     Parameters
@@ -1081,8 +1201,10 @@ def make_figures(project: str, outdir: str | Path, stamp: bool = True, overwrite
     project : {"project1", "project2"}
     outdir : path
         Created if needed. A folder that already holds files is refused unless
-        ``overwrite``; then the files of this set are replaced and any other file
-        (e.g. your report) is left alone.
+        ``overwrite``; then the files of this set are replaced (a file of the set that
+        this call does not write, e.g. a reference figure the saved runs cannot give, is
+        removed, so that no earlier figure stays behind) and any other file (e.g. your
+        report) is left alone.
     stamp : bool
         Draw the one-line provenance under each figure (and in a corner of each movie).
     quick : bool
@@ -1090,6 +1212,13 @@ def make_figures(project: str, outdir: str | Path, stamp: bool = True, overwrite
         runs are short anyway and always complete.
     progress : bool
         Progress bars for the Project 2 runs that are not cached.
+    runs : list of path, optional
+        Saved run folders (``python -m sphcourse run --output``, or
+        :func:`sphcourse.course.run_folder.save_run`; a folder of run folders counts as
+        each of them): the figures are drawn from them instead of the course's reference
+        runs (:mod:`sphcourse.course.own_figures`), each figure's provenance saying whose
+        code the run was; the figures those runs cannot give are skipped and listed in the
+        manifest's ``skipped``, each with the run that would give it.
 
     Returns
     -------
@@ -1099,32 +1228,61 @@ def make_figures(project: str, outdir: str | Path, stamp: bool = True, overwrite
     Raises
     ------
     ValueError
-        Unknown project.
+        Unknown project; ``quick`` with ``runs``; no run in ``runs`` for this project.
+    FileNotFoundError, sphcourse.course.run_folder.RunFolderError
+        A path of ``runs`` that does not exist or is not a run folder (nothing is written).
     FileExistsError
         ``outdir`` holds files and ``overwrite`` is False.
     """
     if project not in FIGURE_SETS:
         raise ValueError(f"unknown figure set {project!r}; known: {', '.join(sorted(FIGURE_SETS))}")
     fs = FIGURE_SETS[project]
+    saved = _saved_runs(runs, quick)
     quick = bool(quick) and project == "project2"      # Project 1's runs are always complete
     outdir = Path(outdir)
     _check_outdir(outdir, overwrite)
     outdir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.", dir=outdir.parent))
     try:
-        w = _Writer(tmp, project, stamp, quick)
-        if project == "project2":
-            results = fs.make(w, progress=progress)
-        else:
-            results = fs.make(w)
+        w = _Writer(tmp, project, stamp, quick, run_folders=None if saved is None else list(map(str, runs)))
+        results = _make(fs, w, saved, progress)
         w.manifest(results)
         written = sorted(p.name for p in tmp.iterdir())
-        if written != fs.files():
-            raise RuntimeError(f"figure set {project} wrote {written}, expected {fs.files()}")
+        expected = fs.files() if saved is None else sorted([f for o in w.outputs for f in o.files]
+                                                           + ["manifest.json"])
+        if written != expected:
+            raise RuntimeError(f"figure set {project} wrote {written}, expected {expected}")
         out = _move_outputs(tmp, outdir, written)
+        for stale in set(fs.files()) - set(written):    # an earlier set's file these runs did not give
+            (outdir / stale).unlink(missing_ok=True)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return out
+
+
+def _saved_runs(runs, quick):
+    """The saved runs of ``runs`` (None for the reference runs), read before anything is written."""
+    if runs is None:
+        return None
+    from sphcourse.course.run_folder import find_runs
+
+    if quick:
+        raise ValueError("--quick shortens the course's reference runs; with --run the figures come from "
+                         "your saved runs as they are: leave out --quick")
+    if isinstance(runs, (str, Path)) or not runs:
+        raise ValueError(f"runs must be a non-empty list of run folders, got {runs!r}")
+    return find_runs(runs)
+
+
+def _make(fs, w, saved, progress):
+    """Write a figure set's outputs with ``w``: from the reference runs, or from the saved runs."""
+    if saved is not None:
+        from sphcourse.course import own_figures
+
+        return own_figures.WRITERS[fs.name](w, saved)
+    if fs.name == "project2":
+        return fs.make(w, progress=progress)
+    return fs.make(w)
 
 
 def project1(outdir: str | Path, stamp: bool = True, overwrite: bool = False) -> list[Path]:
