@@ -18,7 +18,7 @@ NEEDS_JIT_FILES = frozenset({
     "test_determinism.py", "test_engine.py", "test_figures.py", "test_gravity.py",
     "test_neighbours.py", "test_planet_evolution.py", "test_registries.py", "test_stress.py",
     "test_three_d.py", "test_student_effect.py", "test_whole_solver.py", "test_site.py",
-    "test_student_versions.py", "test_report_from_run.py",
+    "test_student_versions.py", "test_student_versions_project2.py", "test_report_from_run.py",
 })
 
 

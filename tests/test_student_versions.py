@@ -82,10 +82,21 @@ def _execute(nb, folder: Path):
     return nb
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+#: Project 1's chapters (and the accuracy-cost chapter) here; Project 2's in
+#: tests/test_student_versions_project2.py, so that pytest-xdist (--dist loadfile) can run
+#: the two halves on both cores.
+PROJECT1 = [p for p in NOTEBOOKS if p.name < "09"]
+
+
+@pytest.mark.parametrize("path", PROJECT1, ids=lambda p: p.name)
 def test_student_version_runs_with_the_library_standing_in(path, tmp_path):
     """Solutions removed, in a folder outside the course: every notebook still runs, and every
     step it reaches says the library stood in."""
+    run_student_version(path, tmp_path)
+
+
+def run_student_version(path, tmp_path):
+    """Execute the student version of ``path`` in ``tmp_path``; check what it said and wrote."""
     nb = student_notebook(nbformat.read(path, as_version=4), path.name, where=path)
     assert len(_templates(nb.cells)) == len(_templates(_cells(path))), \
         f"{path.name}: the student version lost templates"
