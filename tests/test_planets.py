@@ -36,7 +36,7 @@ def test_round_trip_is_exact(tmp_path):
 def test_plain_instructor_style_file_loads(tmp_path):
     pl = read_planet(planet_file(tmp_path, "  1.5e6 0 0  0 0 0  1e24 1000 1e11\n"
                                            "\n"
-                                           "2e6\t0 0 0 0 0 1e24 900 9e10\n"))
+                                           "2e6\t0 0 0 0 0 1e24 900 9e10\n"), min_particles=2)
     assert pl.n == 2 and pl.x[1, 0] == 2e6
     np.testing.assert_allclose(pl.internal_energy(gamma=2.0), pl.p / pl.rho)
 
@@ -46,7 +46,7 @@ def test_plain_instructor_style_file_loads(tmp_path):
     ("0 0 0 0 0 0 1 2 3\n0 0 1 0 0 0 1 2 3 4\n", "line 2: expected 9 columns"),
     ("0 0 0 0 0 0 1 2 3\n0 1 0 0 abc 0 1 2 3\n", "line 2, column 5 (vy): not a number: 'abc'"),
     ("0 0 0 0 0 0 nan 2 3\n", "line 1: m is NaN or infinite"),
-    ("0 0 inf 0 0 0 1 2 3\n", "line 1: x is NaN or infinite"),
+    ("0 0 inf 0 0 0 1 2 3\n", "line 1: z is NaN or infinite"),
     ("0 0 0 0 0 0 1 2 3\n1 0 0 0 0 0 0 2 3\n", "line 2: m must be positive, got 0.0"),
     ("0 0 0 0 0 0 1 -2 3\n", "line 1: rho must be positive"),
     ("0 0 0 0 0 0 1 2 -3\n", "line 1: p must be positive"),
@@ -64,7 +64,7 @@ def test_bad_planet_files_are_refused_with_the_line(tmp_path, text, message):
 
 def test_write_refuses_to_overwrite_and_leaves_no_partial_file(tmp_path):
     path = planet_file(tmp_path, GOOD)
-    pl = read_planet(path)
+    pl = read_planet(path, min_particles=2)
     with pytest.raises(FileExistsError, match="is kept"):
         write_planet(pl, path)
     assert path.read_text() == GOOD

@@ -13,16 +13,26 @@ Imports: :mod:`sphcourse.constants`, :mod:`sphcourse.exact` and :mod:`sphcourse.
 with the solver's density sum); nothing of :mod:`sphcourse.scenes` or
 :mod:`sphcourse.course`. The submodules import their file libraries (h5py) only when
 they are used.
+
+The Planet-file names are also here: ``sphcourse.io.read_planet``, ``write_planet``,
+``Planet``, ``PlanetFileError``, ``PlanetEquilibriumWarning``, ``Equilibrium``,
+``measure_equilibrium``, ``MIN_PARTICLES``, ``EQUILIBRIUM_BAND`` (loaded on first use).
 """
 from __future__ import annotations
 
-__all__ = ["planet_file", "swift"]
+_SUBMODULES = ("planet_file", "swift")
+_PLANET_NAMES = ("read_planet", "write_planet", "Planet", "PlanetFileError", "PlanetEquilibriumWarning",
+                 "Equilibrium", "measure_equilibrium", "MIN_PARTICLES", "EQUILIBRIUM_BAND")
+
+__all__ = [*_SUBMODULES, *_PLANET_NAMES]
 
 
 def __getattr__(name: str) -> object:
-    """Import the submodule ``name`` on first use (PEP 562), so ``sphcourse.io.swift`` loads lazily."""
-    if name in __all__:
-        import importlib
+    """Import the submodule ``name`` (or the Planet-file name) on first use (PEP 562), lazily."""
+    import importlib
 
+    if name in _SUBMODULES:
         return importlib.import_module(f".{name}", __name__)
+    if name in _PLANET_NAMES:
+        return getattr(importlib.import_module(".planet_file", __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -216,7 +216,7 @@ def _check_write(write: Callable, rep: CheckReport, folder: Path, truth: np.ndar
     if data is None:
         return None
     try:
-        planet = read_planet(path)
+        planet = read_planet(path, min_particles=1, equilibrium=False)   # the check's 40 particles
     except PlanetFileError as exc:
         first = (data.decode("utf-8", "replace").splitlines() or [""])[0]
         words = not first.lstrip().startswith("#") and any(c.isalpha() and c not in "eE" for c in first)
