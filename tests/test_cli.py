@@ -83,8 +83,12 @@ def test_existing_output_not_overwritten_without_flag(tmp_path):
     assert res.returncode == 2 and "--overwrite" in res.stderr
     assert (out / "notes.txt").read_text() == "earlier run"
     res = cli("run", "sod-lab", "--set", "n_steps=1", "--output", str(out), "--overwrite")
-    assert res.returncode == 0
-    assert not (out / "notes.txt").exists() and (out / "summary.json").exists()
+    assert res.returncode == 2 and "notes.txt" in res.stderr and "they are kept" in res.stderr
+    assert (out / "notes.txt").read_text() == "earlier run"          # --overwrite never deletes it
+    (out / "notes.txt").unlink()
+    assert cli("run", "sod-lab", "--set", "n_steps=1", "--output", str(out)).returncode == 0
+    res = cli("run", "sod-lab", "--set", "n_steps=2", "--output", str(out), "--overwrite")
+    assert res.returncode == 0 and json.loads((out / "summary.json").read_text())["steps"] == 2
 
 
 def test_run_planet_relax_writes_the_settled_planet(tmp_path):

@@ -107,8 +107,12 @@ def test_save_run_refuses_what_it_cannot_save(short_runs, tmp_path):
     with pytest.raises(FileExistsError, match="overwrite=True"):
         save_run(library, tmp_path / "c")
     assert (tmp_path / "c" / "notes.txt").read_text() == "mine"
-    save_run(library, tmp_path / "c", overwrite=True)
-    assert sorted(p.name for p in (tmp_path / "c").iterdir()) == RUN_FILES
+    with pytest.raises(FileExistsError, match="notes.txt"):
+        save_run(library, tmp_path / "c", overwrite=True)           # not a previous run's folder
+    assert (tmp_path / "c" / "notes.txt").read_text() == "mine"
+    save_run(library, tmp_path / "d")
+    save_run(library, tmp_path / "d", overwrite=True)               # a previous run's: replaced
+    assert sorted(p.name for p in (tmp_path / "d").iterdir()) == RUN_FILES
     assert not list(tmp_path.glob(".*"))                     # no temporary folder left behind
 
 

@@ -11,8 +11,8 @@ if TYPE_CHECKING:
 
     from sphcourse.solver.engine import RunResult
 
-__all__ = ["profiles", "l1_errors", "oscillation_measure", "body_measures", "body_history",
-           "bound_mass_fraction", "spin_angular_momentum"]
+__all__ = ["profiles", "l1_errors", "oscillation_measure", "oscillation_measure_details", "body_measures",
+           "body_history", "bound_mass_fraction", "spin_angular_momentum"]
 
 
 def profiles(result: RunResult, snapshot: dict | None = None) -> dict:
@@ -57,7 +57,7 @@ def l1_errors(result: RunResult, window: tuple[float, float] | None = None,
 
 
 def oscillation_measure(result: RunResult, field: str = "v", window: tuple[float, float] | None = None,
-                        snapshot: dict | None = None) -> float:
+                        snapshot: dict | None = None) -> float | None:
     r"""Excess total variation of a profile over the exact one, relative.
 
     .. math::
@@ -67,14 +67,59 @@ def oscillation_measure(result: RunResult, field: str = "v", window: tuple[float
     with :math:`\mathrm{TV} = \sum_i |q_{i+1} - q_i|` along the sorted particles in the
     window. A monotone profile with the right plateaus scores about 0; every spurious
     wiggle adds twice its amplitude.
+
+    Returns None where the measure is undefined: the exact profile is flat in the window
+    (its total variation is zero, e.g. once every wave has left the window; a measure
+    relative to zero variation means nothing), the window holds fewer than two
+    particles, or the scene has no exact solution. :func:`oscillation_measure_details`
+    says which.
     """
+    return oscillation_measure_details(result, field, window, snapshot)["value"]
+
+
+def oscillation_measure_details(result: RunResult, field: str = "v",
+                                window: tuple[float, float] | None = None,
+                                snapshot: dict | None = None) -> dict:
+    """:func:`oscillation_measure` with its parts, and why it is undefined where it is.
+
+    Parameters
+    ----------
+    result : RunResult
+    field : {"rho", "v", "p", "e"}
+    window : tuple of float, optional
+        (x_min, x_max); default: the scene's comparison window.
+    snapshot : dict, optional
+        An entry of ``result.snapshots`` instead of the final state.
+
+    Returns
+    -------
+    dict
+        ``value`` (float, or None where undefined), ``tv_sph`` and ``tv_exact`` (the total
+        variations, None without an exact solution), ``n_particles`` (in the window) and
+        ``reason`` (None, or one line saying why the value is undefined).
+    """
+    out = {"value": None, "tv_sph": None, "tv_exact": None, "n_particles": 0, "reason": None}
+    if result.scene.exact is None:
+        out["reason"] = f"scene {result.scene.name!r} has no exact solution to compare with"
+        return out
     w, t = _window(result, window, snapshot)
     q = w[field]
+    out["n_particles"] = int(q.size)
+    lo, hi = window if window is not None else (result.scene.window or (-np.inf, np.inf))
+    if q.size < 2:
+        out["reason"] = f"the window [{lo:g}, {hi:g}] holds {q.size} particle(s) at t = {t:.4g}; it needs two"
+        return out
     ex = result.scene.exact(w["x"], t)
     qe = {"rho": ex.rho, "v": ex.u, "p": ex.p, "e": ex.e}[field]
     tv = float(np.sum(np.abs(np.diff(q))))
     tv_e = float(np.sum(np.abs(np.diff(qe))))
-    return (tv - tv_e) / tv_e
+    out["tv_sph"], out["tv_exact"] = tv, tv_e
+    if not tv_e > 1e-12 * float(np.max(np.abs(qe))):      # flat (or not a number)
+        out["reason"] = (f"the exact {field} is flat in the window [{lo:g}, {hi:g}] at t = {t:.4g} (total "
+                         f"variation {tv_e:.3g}): a measure relative to zero variation is undefined")
+        return out
+    out["value"] = (tv - tv_e) / tv_e
+    return out
 
 
 def body_measures(state: dict, m: ArrayLike | None = None) -> dict:

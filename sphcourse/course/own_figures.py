@@ -52,6 +52,7 @@ from sphcourse.course.figures import (
     plot_planet_relaxation,
     plot_viscosity_settings,
 )
+from sphcourse.course.run_folder import RunFolderError
 
 if TYPE_CHECKING:
     from sphcourse.course.run_folder import SavedRun
@@ -154,8 +155,9 @@ def _sort_project1(w: _Writer, saved: list) -> dict:
         else:
             roles[role].append(s)
     if not any(roles.values()):
-        raise ValueError("none of the --run folders is a Project 1 run (scene sod-lab, sod-lab-inviscid or "
-                         "sod); write one with: python -m sphcourse run sod-lab --output runs/viscous")
+        raise RunFolderError("none of the --run folders is a Project 1 run (scene sod-lab, "
+                             "sod-lab-inviscid or sod); write one with: python -m sphcourse run "
+                             "sod-lab --output runs/viscous")
     return roles
 
 
@@ -344,9 +346,9 @@ def _sort_project2(w: _Writer, saved: list) -> dict:
         else:
             roles[role] = s
     if not roles:
-        raise ValueError("none of the --run folders is a Project 2 run (scene planet-relax, planet-evolve "
-                         "or collision); write one with: python -m sphcourse run planet-relax --output "
-                         "runs/relax")
+        raise RunFolderError("none of the --run folders is a Project 2 run (scene planet-relax, "
+                             "planet-evolve or collision); write one with: python -m sphcourse run "
+                             "planet-relax --output runs/relax")
     return roles
 
 

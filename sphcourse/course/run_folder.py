@@ -6,15 +6,24 @@ A run folder holds
   ``phi`` when the run has self-gravity);
 * ``summary.json``: :meth:`~sphcourse.solver.engine.RunResult.summary` (the scene with
   its effects, steps, timings, conservation diagnostics) and the comparison with the
-  exact solution (``l1_errors``, ``oscillation_measure_v``, ``comparison_window``),
-  ``code`` (whose code the effects are: :func:`whose_code`), and ``settings`` and
-  ``author`` where they are known;
+  exact solution (``l1_errors``, ``oscillation_measure_v``, ``comparison_window``;
+  ``oscillation_measure_v`` is null where it is undefined, with the reason in
+  ``oscillation_measure_v_reason``), ``analysis_errors`` (each derived quantity or file
+  that could not be computed, with its error: the data are written first, so a failed
+  analysis loses nothing), ``code`` (whose code the effects are: :func:`whose_code`),
+  and ``settings`` and ``author`` where they are known;
 * ``history.csv``: energies, mass, momentum and angular momentum at every step;
 * ``profiles.png``: the final profiles (1-D) or the density against radius (3-D);
 * ``snapshots.npz``, when the run kept snapshots (a scene's ``outputs``, e.g.
   ``--set snapshot_every=2`` for the shock tubes): their times ``t`` and each field
   stacked, one row per snapshot;
-* in 3-D, the final state as a Planet file ``PlanetNNNN.dat``.
+* in 3-D, the final state as a Planet file ``PlanetNNNN.dat``;
+* with checkpoints, ``run.json`` and ``checkpoints/``; after an unstable run,
+  ``last_good.npz`` and ``unstable.json``.
+
+A run folder is one run: it follows the output-folder rules of
+:mod:`sphcourse.io.output_folder` (:func:`run_folder_rules`), so writing a run never
+touches a file that is not a run's, and replaces a previous run's files only when asked.
 
 A student whose own numpy functions ran as effects of a library scene
 (:func:`sphcourse.solver.effects.student_effect`, ``replace_effects``) saves the run
@@ -37,8 +46,8 @@ provenance that the run's density was the student's code.
 from __future__ import annotations
 
 import json
-import shutil
-import tempfile
+import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
@@ -47,12 +56,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from sphcourse.course.study import RunRecord, _jsonable
+from sphcourse.io.output_folder import FolderRules, OutputFolder, format_bytes
 
 if TYPE_CHECKING:
     from sphcourse.solver.engine import RunResult
 
-__all__ = ["RunFolderError", "SavedRun", "save_run", "load_run", "find_runs", "run_summary",
-           "write_run_folder", "whose_code", "FINAL_FIELDS"]
+__all__ = ["RunFolderError", "RunFolderMissing", "SavedRun", "save_run", "load_run", "find_runs",
+           "run_summary", "analyse_run", "write_run_folder", "whose_code", "run_folder_rules",
+           "estimate_run_bytes", "FINAL_FIELDS", "RUN_FOLDER_FILES", "RUN_MANIFESTS"]
 
 #: the fields of ``final.npz`` (those the state holds), besides the time ``t``
 FINAL_FIELDS = ("x", "v", "m", "rho", "p", "e", "h", "phi")
@@ -60,6 +71,10 @@ FINAL_FIELDS = ("x", "v", "m", "rho", "p", "e", "h", "phi")
 
 class RunFolderError(ValueError):
     """A folder that is not a finished run folder (the message says what is missing and why)."""
+
+
+class RunFolderMissing(RunFolderError, FileNotFoundError):
+    """A run folder that does not exist (also a FileNotFoundError)."""
 
 
 # --------------------------------------------------------------------------- whose code
@@ -100,8 +115,179 @@ def whose_code(scene: dict) -> dict:
             "replaced": dict(scene.get("meta", {}).get("replaced_effects", {}))}
 
 
+# --------------------------------------------------------------------------- the folder rules
+#: the files a run folder may hold, besides ``PlanetNNNN.dat`` and ``checkpoints/``
+RUN_FOLDER_FILES = ("final.npz", "summary.json", "history.csv", "profiles.png", "snapshots.npz",
+                    "run.json", "last_good.npz", "unstable.json")
+#: the files that mark a folder as a sphcourse run's (its manifest)
+RUN_MANIFESTS = ("summary.json", "run.json", "unstable.json")
+_PLANET = re.compile(r"Planet\d+\.dat")
+_CHECKPOINT = re.compile(r"checkpoint_\d+\.npz")
+_CHECKPOINT_TMP = re.compile(r"\.checkpoint_\d+\.npz\.tmp")       # a checkpoint being written
+_PLANET_TMP = re.compile(r"\.Planet\d+\.dat\.[a-z0-9_]{8}")       # a Planet file being written
+
+
+def _is_run_file(path: Path) -> bool:
+    """Whether ``path`` (an entry of a folder) is a file that a run writes into its run folder."""
+    if path.is_symlink():
+        return False
+    if path.name == "checkpoints":
+        return path.is_dir() and all(c.is_file() and bool(_CHECKPOINT.fullmatch(c.name)
+                                                          or _CHECKPOINT_TMP.fullmatch(c.name))
+                                     for c in path.iterdir())
+    return path.is_file() and (path.name in RUN_FOLDER_FILES or bool(_PLANET.fullmatch(path.name)))
+
+
+def _is_run_manifest(path: Path) -> bool:
+    """Whether ``path`` is the ``summary.json``, ``run.json`` or ``unstable.json`` of a sphcourse run."""
+    if path.name not in RUN_MANIFESTS or not path.is_file() or path.is_symlink():
+        return False
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        return False
+    return isinstance(data, dict) and ("scene" in data or "cause" in data)
+
+
+def _run_debris(folder: Path) -> list[Path]:
+    """A killed run's own leftovers: a checkpoint or a Planet file half written."""
+    found = [p for p in folder.iterdir() if _PLANET_TMP.fullmatch(p.name) and p.is_file()]
+    ckpt = folder / "checkpoints"
+    if ckpt.is_dir() and not ckpt.is_symlink():
+        found += [p for p in ckpt.iterdir() if _CHECKPOINT_TMP.fullmatch(p.name) and p.is_file()]
+    return found
+
+
+def run_folder_rules(hint: str = "pass --overwrite") -> FolderRules:
+    """The output-folder rules of a run folder (:mod:`sphcourse.io.output_folder`).
+
+    A run folder is one run (exclusive): its own files are :data:`RUN_FOLDER_FILES`,
+    ``PlanetNNNN.dat`` and ``checkpoints/``; its manifest :data:`RUN_MANIFESTS`.
+
+    Parameters
+    ----------
+    hint : str
+        How the caller allows replacing a previous run (for the messages).
+
+    Returns
+    -------
+    FolderRules
+    """
+    return FolderRules(what="run", own=_is_run_file, is_manifest=_is_run_manifest, manifests=RUN_MANIFESTS,
+                       exclusive=True, extra_debris=_run_debris, hint=hint)
+
+
+def _expected_steps(tc) -> tuple[int, bool]:
+    """The number of steps a time control takes, and whether that is only a lower bound."""
+    if tc.n_steps is not None:
+        return tc.n_steps, False
+    span = tc.stop_after if tc.stop_kinetic_fraction is not None else tc.t_end
+    dt = tc.dt if not tc.adaptive else tc.dt_max
+    if dt is None:
+        return 1, True
+    steps = max(math.ceil(min(span / dt, 1e18)), 1)
+    return steps, tc.adaptive or tc.stop_kinetic_fraction is not None
+
+
+def estimate_run_bytes(scene, checkpoint_every: int | None = None,
+                       done_checkpoints: int = 0) -> tuple[int, str]:
+    """About how many bytes a run of ``scene`` writes into its run folder, and how that was counted.
+
+    A checkpoint holds the whole state (every field of the scene's plan, derivatives
+    included: particles x components x 8 bytes), the history and time steps so far, the
+    snapshots kept so far, the scene's description and the arrays' headers; the results
+    are the final state, ``history.csv`` (about 25 bytes a number), ``snapshots.npz``,
+    ``profiles.png`` (200 kB allowed) and, in 3-D, the Planet file. A tenth is added.
+    Fixed steps give the count of steps; an adaptive time step (or a stop rule) gives a
+    lower bound (from ``dt_max`` or ``stop_after`` where given, else one step).
+
+    Parameters
+    ----------
+    scene : Scene
+    checkpoint_every : int, optional
+        The checkpoint interval in steps (None: no checkpoints).
+    done_checkpoints : int
+        Checkpoints already on disk (a resumed run writes only the others).
+
+    Returns
+    -------
+    int, str
+        The bytes, and how they were counted (for the refusal's message).
+    """
+    from sphcourse.solver.effects import FIELDS
+
+    plan = scene.plan()
+    n, d = scene.particles.n, scene.particles.dim
+
+    def size(fields):
+        return 8 * n * sum(d if FIELDS[f][0] == "vector" else 1 for f in fields)
+
+    held = plan.fields + plan.derivative_fields
+    # a checkpoint's own overhead: the scene's description and ~300 bytes of headers per array
+    state = size(held) + len(json.dumps(scene.describe(), default=repr)) + 300 * (len(held) + 10)
+    steps, lower = _expected_steps(scene.time)
+    cols = 6 + d + (1 if d < 3 else 3)             # t, mass, 4 energies, momentum, angular momentum
+    every_snap = scene.outputs.every if scene.outputs is not None else None
+    per_snap = size(scene.outputs.fields) + 300 * (len(scene.outputs.fields) + 1) if every_snap else 0
+    results = (size([f for f in plan.fields if f in FINAL_FIELDS]) + 25 * cols * (steps + 1)
+               + (per_snap * (steps // every_snap + 2) if every_snap else 0)
+               + (225 * n if d == 3 else 0) + 200_000 + 16_384)
+    total_k = steps // checkpoint_every if checkpoint_every else 0
+    done = min(max(int(done_checkpoints), 0), total_k)
+    k = total_k - done
+    steps_sum = checkpoint_every * (total_k * (total_k + 1) - done * (done + 1)) // 2 if k else 0
+    ckpt = k * state + 8 * (cols + 1) * (steps_sum + k) + \
+        (per_snap * (steps_sum // every_snap + k) if every_snap else 0)
+    need = int(1.1 * (ckpt + results))
+    how = (f"the run's files ({'at least ' if lower else ''}{steps} steps of {n} particles: {k} "
+           f"checkpoint(s), {format_bytes(ckpt)}, and the results, {format_bytes(results)})")
+    return need, how
+
+
 # --------------------------------------------------------------------------- writing
-def run_summary(result: RunResult, settings: dict | None = None, author: str | None = None) -> dict:
+def _attempt(errors: dict, name: str, fn):
+    """``fn()``, or None with the failure recorded as ``errors[name]`` (the run's data are kept)."""
+    try:
+        return fn()
+    except Exception as exc:          # any failure of a derived quantity is reported, not raised
+        errors[name] = f"{type(exc).__name__}: {exc}"
+        return None
+
+
+def analyse_run(result: RunResult, summary: dict) -> dict:
+    """Add the comparison with the exact solution to ``summary`` (in place; also returned).
+
+    ``l1_errors`` (None without an exact solution) and, for a scene with one,
+    ``oscillation_measure_v`` (None where it is undefined, with the reason in
+    ``oscillation_measure_v_reason``) and ``comparison_window``. A quantity that fails is
+    None and its error is recorded in ``summary["analysis_errors"]`` (name -> message).
+
+    Parameters
+    ----------
+    result : RunResult
+    summary : dict
+
+    Returns
+    -------
+    dict
+        ``summary``.
+    """
+    from sphcourse.course.analysis import l1_errors, oscillation_measure_details
+
+    errors = summary.pop("analysis_errors", {})
+    summary["l1_errors"] = _attempt(errors, "l1_errors", lambda: l1_errors(result))
+    if result.scene.exact is not None:
+        om = _attempt(errors, "oscillation_measure_v", lambda: oscillation_measure_details(result))
+        summary["oscillation_measure_v"] = om["value"] if om else None
+        if om and om["reason"]:
+            summary["oscillation_measure_v_reason"] = om["reason"]
+        summary["comparison_window"] = list(result.scene.window) if result.scene.window else None
+    summary["analysis_errors"] = errors
+    return summary
+
+
+def run_summary(result: RunResult, settings: dict | None = None, author: str | None = None,
+                analysis: bool = True) -> dict:
     """The ``summary.json`` of a run: its summary, the exact-solution comparison, whose code it is.
 
     Parameters
@@ -111,24 +297,21 @@ def run_summary(result: RunResult, settings: dict | None = None, author: str | N
         The scene's settings (``--set`` on the command line), recorded as given.
     author : str, optional
         Who wrote the student code of the run (recorded; the report figures name them).
+    analysis : bool
+        Add the comparison with the exact solution now (:func:`analyse_run`); False
+        leaves it to :func:`write_run_folder`, which computes it after the data are written.
 
     Returns
     -------
     dict
     """
-    from sphcourse.course.analysis import l1_errors, oscillation_measure
-
     summary = result.summary()
-    summary["l1_errors"] = l1_errors(result)
-    if result.scene.exact is not None:
-        summary["oscillation_measure_v"] = oscillation_measure(result)
-        summary["comparison_window"] = list(result.scene.window)
     summary["code"] = whose_code(summary["scene"])
     if settings is not None:
         summary["settings"] = dict(settings)
     if author is not None:
         summary["author"] = author
-    return summary
+    return analyse_run(result, summary) if analysis else summary
 
 
 def _write_history(path: Path, history: dict) -> None:
@@ -152,70 +335,103 @@ def _write_snapshots(path: Path, snapshots: list) -> None:
              **{f: np.stack([s[f] for s in snapshots]) for f in fields})
 
 
-def _write_files(tmp: Path, result: RunResult, summary: dict) -> None:
-    """Every file of a run folder, into the (temporary) folder ``tmp``."""
+def _write_summary(path: Path, summary: dict) -> None:
+    path.write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
+
+
+def _write_data(tmp: Path, result: RunResult, summary: dict) -> None:
+    """The run's data, into the scratch folder ``tmp``: final state, history, snapshots, summary."""
+    st = result.state
+    np.savez(tmp / "final.npz", t=result.t, **{k: st[k] for k in FINAL_FIELDS if k in st})
+    _write_history(tmp / "history.csv", result.history)
+    if result.snapshots:
+        _write_snapshots(tmp / "snapshots.npz", result.snapshots)
+    _write_summary(tmp / "summary.json", summary)
+
+
+def _derived_files(result: RunResult) -> list:
+    """(file name, writer) of the files drawn or derived from a run's data."""
     import matplotlib.pyplot as plt
 
     from sphcourse.course.plotting import plot_profiles, plot_radial
 
     scene, st = result.scene, result.state
-    np.savez(tmp / "final.npz", t=result.t, **{k: st[k] for k in FINAL_FIELDS if k in st})
-    (tmp / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
-    _write_history(tmp / "history.csv", result.history)
-    if result.snapshots:
-        _write_snapshots(tmp / "snapshots.npz", result.snapshots)
-    if scene.particles.dim == 3 and "p" in st:     # the settled body, as a Planet file
+
+    def profiles(tmp):
+        fig = plot_profiles(result) if scene.particles.dim == 1 else plot_radial(result)
+        try:
+            fig.savefig(tmp / "profiles.png", dpi=120)
+        finally:
+            plt.close(fig)
+
+    def planet(tmp):                 # the settled body, as a Planet file
         from sphcourse.io.planet_file import Planet, write_planet
 
         write_planet(Planet(x=st["x"], v=st["v"], m=st["m"], rho=st["rho"], p=st["p"]),
                      tmp / f"Planet{scene.particles.n}.dat",
                      comment=f"sphcourse run {scene.name} at t = {result.t:.6g} s")
-    fig = plot_profiles(result) if scene.particles.dim == 1 else plot_radial(result)
-    fig.savefig(tmp / "profiles.png", dpi=120)
-    plt.close(fig)
+
+    out = [("profiles.png", profiles)]
+    if scene.particles.dim == 3 and "p" in st:
+        out.append((f"Planet{scene.particles.n}.dat", planet))
+    return out
 
 
-def write_run_folder(out: str | Path, result: RunResult, summary: dict,
+def _write_phases(folder: OutputFolder, result: RunResult, summary: dict) -> Path:
+    """The data first (moved in, ``summary.json`` last), then the derived files and the full summary."""
+    scratch = folder.scratch()
+    _write_data(scratch, result, summary)
+    folder.commit(scratch, last=("summary.json",))
+    if "l1_errors" not in summary:
+        analyse_run(result, summary)
+    errors = summary.setdefault("analysis_errors", {})
+    scratch = folder.scratch()
+    for name, write in _derived_files(result):
+        if _attempt(errors, name, lambda w=write: w(scratch) or True) is None:
+            (scratch / name).unlink(missing_ok=True)         # no half-drawn file
+    _write_summary(scratch / "summary.json", summary)
+    folder.commit(scratch, last=("summary.json",))
+    return folder.path
+
+
+def write_run_folder(out: str | Path | OutputFolder, result: RunResult, summary: dict,
                      tmp_parent: str | Path | None = None) -> Path:
-    """Write the files of a run folder (see the module docstring) into ``out``.
+    """Write the files of a run folder (see the module docstring) into ``out``: its data first.
 
-    Everything is written into a temporary folder first; then either that folder
-    becomes ``out`` (a fresh output; an existing ``out`` is replaced) or each file is
-    moved into ``out`` (a run with checkpoints, whose folder already holds ``run.json``)
-    — a crash never leaves half a file.
+    First ``final.npz``, ``history.csv``, ``snapshots.npz`` and ``summary.json`` (as given)
+    are written and moved in; then what is derived from them is computed: the comparison
+    with the exact solution (when ``summary`` lacks it, :func:`analyse_run`),
+    ``profiles.png`` and, in 3-D, the Planet file. A failure of any of these is recorded in
+    ``summary.json``'s ``analysis_errors`` (name -> the error) and stops none of the others;
+    ``summary`` is completed in place. Each part is written into a scratch folder and
+    moved in file by file, ``summary.json`` last (:class:`~sphcourse.io.output_folder.OutputFolder`):
+    a crash never leaves half a file, and files that are not the run's are never touched.
 
     Parameters
     ----------
-    out : path
+    out : path or OutputFolder
+        The run folder; a path is opened under :func:`run_folder_rules`, replacing a
+        previous run's files (a folder holding other files is refused).
     result : RunResult
     summary : dict
         The ``summary.json`` (:func:`run_summary`).
     tmp_parent : path, optional
-        Where the temporary folder goes (default: ``out``'s parent, created if needed).
+        Ignored (the scratch folder is inside ``out``); kept for older callers.
 
     Returns
     -------
     Path
         ``out``.
+
+    Raises
+    ------
+    sphcourse.io.output_folder.OutputFolderError
+        ``out`` is refused by the rules or cannot be written.
     """
-    out = Path(out)
-    tmp_parent = Path(tmp_parent) if tmp_parent is not None else out.parent
-    tmp_parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=tmp_parent))
-    try:
-        _write_files(tmp, result, summary)
-        if out.exists() and (out / "run.json").exists():
-            for f in tmp.iterdir():
-                f.replace(out / f.name)
-            tmp.rmdir()
-        else:
-            if out.exists():
-                shutil.rmtree(out) if out.is_dir() else out.unlink()
-            tmp.rename(out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out
+    if isinstance(out, OutputFolder):
+        return _write_phases(out, result, summary)
+    with OutputFolder(out, run_folder_rules("pass overwrite=True"), overwrite=True) as folder:
+        return _write_phases(folder, result, summary)
 
 
 def save_run(result: RunResult, folder: str | Path, author: str | None = None,
@@ -227,7 +443,8 @@ def save_run(result: RunResult, folder: str | Path, author: str | None = None,
     effects were the student's (:func:`whose_code`) and ``author``, and
     ``python -m sphcourse figures project1 OUTDIR --run FOLDER`` draws the report's figures
     from it. Snapshots the run kept (the scene's ``outputs``) are saved too: they give the
-    oscillation history and the movies.
+    oscillation history and the movies. The folder follows the output-folder rules
+    (:mod:`sphcourse.io.output_folder`): only a previous run's files are ever replaced.
 
     Parameters
     ----------
@@ -238,7 +455,7 @@ def save_run(result: RunResult, folder: str | Path, author: str | None = None,
     author : str, optional
         Who wrote the student code (one line), named in the report figures' provenance.
     overwrite : bool
-        Replace a folder that already holds files (all of them: a run folder is one run).
+        Replace the files of a previous run in ``folder`` (never any other file).
 
     Returns
     -------
@@ -251,8 +468,12 @@ def save_run(result: RunResult, folder: str | Path, author: str | None = None,
         ``result`` is not a RunResult, or ``author`` not a string.
     ValueError
         ``author`` is empty or spans several lines.
-    FileExistsError
-        ``folder`` is a file, or holds files and ``overwrite`` is False.
+    sphcourse.io.output_folder.OutputFolderExists
+        (a FileExistsError) ``folder`` is a file, holds a previous run and ``overwrite``
+        is False, or holds files that are not a run's (their names are given).
+    sphcourse.io.output_folder.OutputFolderError
+        ``folder`` is the current folder, one above it, the home folder or ``/``, or it
+        cannot be written.
     """
     from sphcourse.solver.engine import RunResult
 
@@ -264,13 +485,9 @@ def save_run(result: RunResult, folder: str | Path, author: str | None = None,
         author = author.strip()
         if not author or "\n" in author:
             raise ValueError(f"author must be a non-empty name on one line, got {author!r}")
-    folder = Path(folder)
-    if folder.exists() and not folder.is_dir():
-        raise FileExistsError(f"{folder} exists and is not a folder")
-    if folder.is_dir() and any(folder.iterdir()) and not overwrite:
-        raise FileExistsError(f"run folder {folder} already holds files; choose another or pass "
-                              "overwrite=True")
-    return write_run_folder(folder, result, run_summary(result, author=author))
+    summary = run_summary(result, author=author, analysis=False)
+    with OutputFolder(folder, run_folder_rules("pass overwrite=True"), overwrite=overwrite) as out:
+        return write_run_folder(out, result, summary)
 
 
 # --------------------------------------------------------------------------- reading
@@ -403,8 +620,8 @@ def load_run(folder: str | Path) -> SavedRun:
 
     Raises
     ------
-    FileNotFoundError
-        ``folder`` does not exist.
+    RunFolderMissing
+        (a RunFolderError and a FileNotFoundError) ``folder`` does not exist.
     RunFolderError
         ``folder`` is not a finished run folder (a file; no ``summary.json``, ``final.npz``
         or ``history.csv``; a run that has not finished or went unstable; an unreadable
@@ -412,7 +629,7 @@ def load_run(folder: str | Path) -> SavedRun:
     """
     folder = Path(folder)
     if not folder.exists():
-        raise FileNotFoundError(f"run folder {folder} does not exist")
+        raise RunFolderMissing(f"run folder {folder} does not exist")
     if not folder.is_dir():
         raise RunFolderError(f"{folder} is a file, not a run folder")
     if not (folder / "summary.json").is_file():

@@ -46,7 +46,7 @@ import nbformat
 
 __all__ = ["strip_solutions", "student_notebook", "to_plain_markdown", "course_links", "CourseLinks",
            "write_student_notebooks", "write_student_zip", "benchmark_result", "SolutionMarkupError",
-           "STUDENT_FOLDER", "TEMPLATE_TAG"]
+           "STUDENT_FOLDER", "TEMPLATE_TAG", "NoNotebooksError"]
 
 _START = re.compile(r"^\s*(`{3,}|:{3,})\s*\{solution-start\}\s*(\S*)")
 _END = re.compile(r"^\s*(`{3,}|:{3,})\s*\{solution-end\}")
@@ -61,6 +61,10 @@ _COURSE_ROOT = Path(__file__).resolve().parents[2]
 
 class SolutionMarkupError(ValueError):
     """A notebook's solution markers do not pair up."""
+
+
+class NoNotebooksError(ValueError, FileNotFoundError):
+    """The source of the student notebooks holds no notebook (a usage error: exit code 2)."""
 
 
 def _kind(cell):
@@ -402,11 +406,11 @@ def _notebook_paths(source) -> list[Path]:
         source = Path(source)
         paths = sorted(p for p in source.glob("*.ipynb") if not p.name.startswith("."))
         if not paths:
-            raise FileNotFoundError(f"no notebooks found in {source}")
+            raise NoNotebooksError(f"no notebooks found in {source}")
         return paths
     paths = [Path(p) for p in source]
     if not paths:
-        raise FileNotFoundError("no notebooks given")
+        raise NoNotebooksError("no notebooks given")
     names = [p.name for p in paths]
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:

@@ -7,6 +7,10 @@
     Initial conditions and parameter files for SWIFT (task-based, MPI-parallel SPH
     with self-gravity and planetary equations of state), a reader for its snapshots
     and a validator for its initial-condition files.
+:mod:`sphcourse.io.output_folder`
+    The rules every command's output folder follows: only files the command wrote itself
+    are ever replaced or deleted, one run per folder at a time (a lock), writability and
+    free space checked before the first step, results moved in file by file.
 
 Imports: :mod:`sphcourse.constants`, :mod:`sphcourse.exact` and :mod:`sphcourse.solver`
 (a Planet file becomes the solver's particles; SWIFT's smoothing lengths are checked
@@ -20,7 +24,7 @@ The Planet-file names are also here: ``sphcourse.io.read_planet``, ``write_plane
 """
 from __future__ import annotations
 
-_SUBMODULES = ("planet_file", "swift")
+_SUBMODULES = ("planet_file", "swift", "output_folder")
 _PLANET_NAMES = ("read_planet", "write_planet", "Planet", "PlanetFileError", "PlanetEquilibriumWarning",
                  "Equilibrium", "measure_equilibrium", "MIN_PARTICLES", "EQUILIBRIUM_BAND")
 

@@ -83,7 +83,8 @@ if TYPE_CHECKING:
 
     from sphcourse.solver.engine import Particles, RunResult, Scene
 
-__all__ = ["SwiftICs", "SwiftSnapshot", "SwiftProblem", "SwiftExportWarning", "SWIFT_KERNELS",
+__all__ = ["SwiftICs", "SwiftSnapshot", "SwiftProblem", "SwiftExportWarning", "SwiftExportError",
+           "SwiftFileError", "SWIFT_KERNELS",
            "SWIFT_GAMMAS", "swift_h_factor", "material_name", "write_swift_ics",
            "swift_parameter_file", "swift_commands", "read_swift_snapshot", "check_swift_file",
            "parse_swift_params"]
@@ -151,6 +152,14 @@ _READ_FIELDS = {
 _REQUIRED_READ = ("x", "v", "m", "h", "e")
 
 
+class SwiftExportError(ValueError):
+    """What cannot be exported to SWIFT (a setting, a field, the units); the message says why."""
+
+
+class SwiftFileError(ValueError):
+    """A SWIFT file or parameter file that cannot be read; the message names the file."""
+
+
 class SwiftExportWarning(UserWarning):
     """Something about the export that SWIFT will not do as the course does (e.g. gamma)."""
 
@@ -189,7 +198,7 @@ def material_name(mat_id: int) -> str:
     try:
         return MATERIALS[int(mat_id)][0]
     except (KeyError, TypeError, ValueError):
-        raise ValueError(f"{mat_id!r} is not a SWIFT planetary material ID (ideal gas 0, Tillotson "
+        raise SwiftExportError(f"{mat_id!r} is not a SWIFT planetary material ID (ideal gas 0, Tillotson "
                          "100-104, HM80 200-202, SESAME 300-307, ANEOS 400-402, linear 500-509, "
                          "custom 900-909, custom Tillotson 1000-1009)") from None
 
@@ -211,7 +220,7 @@ def swift_h_factor(kernel: str = "cubic") -> float:
 
     k = get_kernel(kernel)
     if k.name not in SWIFT_KERNELS:
-        raise ValueError(f"SWIFT has no counterpart of the course kernel {k.name!r}; "
+        raise SwiftExportError(f"SWIFT has no counterpart of the course kernel {k.name!r}; "
                          f"known: {', '.join(SWIFT_KERNELS)}")
     return k.support / SWIFT_KERNELS[k.name][1]
 
@@ -246,22 +255,22 @@ def _make_units(units, x, m):
             time = _pow10(math.sqrt(length ** 3 / (G_CGS * mass)))
             u = {"mass": mass, "length": length, "time": time}
         else:
-            raise ValueError(f"units must be 'auto', 'cgs', 'si' or a dict with mass, length and "
+            raise SwiftExportError(f"units must be 'auto', 'cgs', 'si' or a dict with mass, length and "
                              f"time in cgs, got {units!r}")
     elif isinstance(units, dict):
         unknown = sorted(set(units) - {"mass", "length", "time"})
         missing = sorted({"mass", "length", "time"} - set(units))
         if unknown or missing:
-            raise ValueError(f"units: give exactly mass (g), length (cm) and time (s); "
+            raise SwiftExportError(f"units: give exactly mass (g), length (cm) and time (s); "
                              f"unknown {unknown}, missing {missing}")
         u = {}
         for k, val in units.items():
             if isinstance(val, bool) or not isinstance(val, (int, float, np.integer, np.floating)) \
                     or not (math.isfinite(val) and val > 0):
-                raise ValueError(f"units: {k} must be a positive number (cgs), got {val!r}")
+                raise SwiftExportError(f"units: {k} must be a positive number (cgs), got {val!r}")
             u[k] = float(val)
     else:
-        raise ValueError(f"units must be 'auto', 'cgs', 'si' or a dict, got {units!r}")
+        raise SwiftExportError(f"units must be 'auto', 'cgs', 'si' or a dict, got {units!r}")
     # SWIFT's parameter file gives the velocity unit and derives time = length / velocity
     u["velocity"] = u["length"] / u["time"]
     u["time"] = u["length"] / u["velocity"]
@@ -297,26 +306,27 @@ def _source_fields(source, kernel, gamma):
                         f"(x, v, m, h, e[, rho]), got {type(source).__name__}")
     if scene is not None:
         if kernel is not None and kernel != scene.kernel.name:
-            raise ValueError(f"kernel={kernel!r} contradicts the scene's kernel {scene.kernel.name!r}")
+            raise SwiftExportError(f"kernel={kernel!r} contradicts the scene's kernel {scene.kernel.name!r}")
         kernel = scene.kernel.name
         eos = [e for e in scene.effects if e.name == "ideal_gas"]
         scene_gamma = eos[0].gamma if eos else None
         if gamma is not None and scene_gamma is not None and gamma != scene_gamma:
-            raise ValueError(f"gamma={gamma!r} contradicts the scene's ideal gas gamma = {scene_gamma!r}")
+            raise SwiftExportError(f"gamma={gamma!r} contradicts the scene's ideal gas "
+                                   f"gamma = {scene_gamma!r}")
         gamma = scene_gamma if gamma is None else gamma
     if gamma is not None and (isinstance(gamma, bool) or not isinstance(gamma, (int, float))
                               or not gamma > 1):
-        raise ValueError(f"gamma must be a number > 1, got {gamma!r}")
+        raise SwiftExportError(f"gamma must be a number > 1, got {gamma!r}")
     kernel = "cubic" if kernel is None else kernel
     swift_h_factor(kernel)          # refuses kernels SWIFT does not have
     missing = [k for k in ("x", "m", "h", "e") if k not in fields]
     if missing:
-        raise ValueError(f"a SWIFT initial-conditions file needs positions x, masses m, smoothing "
+        raise SwiftExportError(f"a SWIFT initial-conditions file needs positions x, masses m, smoothing "
                          f"lengths h and internal energies e; missing: {', '.join(missing)}")
     x = np.asarray(fields["x"], dtype=np.float64)
     if x.ndim != 2 or x.shape[1] != 3:
         dim = x.shape[1] if x.ndim == 2 else 1
-        raise ValueError(f"SWIFT export needs a 3-D scene; this one is {dim}-D"
+        raise SwiftExportError(f"SWIFT export needs a 3-D scene; this one is {dim}-D"
                          + (f" ({scene.name!r})" if scene is not None else ""))
     n = x.shape[0]
     out = {"x": x}
@@ -327,12 +337,12 @@ def _source_fields(source, kernel, gamma):
             out[k] = np.ascontiguousarray(np.broadcast_to(np.asarray(fields[k], dtype=np.float64), (n,)))
     for k, arr in out.items():
         if not np.all(np.isfinite(arr)):
-            raise ValueError(f"field {k!r} contains NaN or inf")
+            raise SwiftExportError(f"field {k!r} contains NaN or inf")
     for k in ("m", "h"):
         if np.any(out[k] <= 0):
-            raise ValueError(f"field {k!r} must be positive")
+            raise SwiftExportError(f"field {k!r} must be positive")
     if np.any(out["e"] < 0):
-        raise ValueError("field 'e' (internal energy) must be non-negative")
+        raise SwiftExportError("field 'e' (internal energy) must be non-negative")
     name = scene.name if scene is not None else None
     return out, scene, kernel, gamma, name
 
@@ -407,7 +417,7 @@ def _material_column(material_id, n):
     mat = np.asarray(material_id)
     if isinstance(material_id, bool) or not np.issubdtype(mat.dtype, np.integer) \
             or mat.shape not in ((), (n,)):
-        raise ValueError(f"material_id must be an integer or {n} integers, got {material_id!r}")
+        raise SwiftExportError(f"material_id must be an integer or {n} integers, got {material_id!r}")
     mat = np.broadcast_to(mat, (n,)).astype(np.int32)
     ids_used = tuple(int(i) for i in np.unique(mat))
     for i in ids_used:
@@ -423,7 +433,7 @@ def _check_gamma(ids_used, gamma, swift_gamma):
     The warnings point at the caller of :func:`write_swift_ics` (``stacklevel=3``).
     """
     if isinstance(swift_gamma, bool) or not isinstance(swift_gamma, (int, float)) or not swift_gamma > 1:
-        raise ValueError(f"swift_gamma must be a number > 1, got {swift_gamma!r}")
+        raise SwiftExportError(f"swift_gamma must be a number > 1, got {swift_gamma!r}")
     if 0 in ids_used and gamma is not None and abs(gamma - swift_gamma) > 1e-12:
         known = [k for k, g in SWIFT_GAMMAS.items() if abs(g - gamma) < 1e-12]
         fix = (f"configure SWIFT with --with-adiabatic-index={known[0]}" if known else
@@ -454,7 +464,7 @@ def _box_and_shift(fields, u, box_size):
     else:
         if isinstance(box_size, bool) or not isinstance(box_size, (int, float)) \
                 or not (math.isfinite(box_size) and box_size > extent):
-            raise ValueError(f"box_size must be a number larger than the extent of the particles "
+            raise SwiftExportError(f"box_size must be a number larger than the extent of the particles "
                              f"({extent:.6g} m), got {box_size!r}")
         box = float(box_size)
     return box, box / 2.0 - (lo + hi) / 2.0
@@ -487,7 +497,7 @@ def _ic_datasets(fields, rho, mat, u, box, shift, hfac):
     }
     for key in ("Velocities", "Masses", "SmoothingLength", "InternalEnergy", "Density"):
         if not np.all(np.isfinite(data[key])):
-            raise ValueError(f"{key} overflows single precision in units {u}; choose other units")
+            raise SwiftExportError(f"{key} overflows single precision in units {u}; choose other units")
     return data, box_file
 
 
@@ -675,7 +685,7 @@ def swift_commands(ics: SwiftICs, params_name: str = "params.yml", *, threads: i
         raise TypeError(f"swift_commands takes the SwiftICs that write_swift_ics returned, got {ics!r}")
     for label, val in (("threads", threads), ("ranks", ranks)):
         if isinstance(val, bool) or not isinstance(val, int) or val < 1:
-            raise ValueError(f"{label} must be a positive integer, got {val!r}")
+            raise SwiftExportError(f"{label} must be a positive integer, got {val!r}")
     flags = ["--with-hydro=planetary", "--with-equation-of-state=planetary",
              f"--with-kernel={SWIFT_KERNELS[ics.kernel][0]}"]
     if 0 in ics.material_ids and ics.gamma is not None:
@@ -703,7 +713,7 @@ class _RunSettings:
 def _positive_number(label, val):
     """Refuse anything but a finite positive int or float (bools included)."""
     if isinstance(val, bool) or not isinstance(val, (int, float)) or not (math.isfinite(val) and val > 0):
-        raise ValueError(f"{label} must be a positive number, got {val!r}")
+        raise SwiftExportError(f"{label} must be a positive number, got {val!r}")
 
 
 def _run_settings(ics, scene, t_end, n_snapshots, cfl, eta, softening, viscosity_alpha):
@@ -720,7 +730,7 @@ def _run_settings(ics, scene, t_end, n_snapshots, cfl, eta, softening, viscosity
     effects = {e.name: e for e in scene.effects} if scene is not None else {}
     if t_end is None:
         if scene is None or scene.time.t_end is None:
-            raise ValueError("give t_end (s), or a scene with a t_end")
+            raise SwiftExportError("give t_end (s), or a scene with a t_end")
         t_end = scene.time.t_end
     if cfl is None:
         cfl = scene.time.cfl if scene is not None and scene.time.cfl is not None else 0.3
@@ -731,11 +741,11 @@ def _run_settings(ics, scene, t_end, n_snapshots, cfl, eta, softening, viscosity
     for label, val in (("t_end", t_end), ("cfl", cfl), ("eta", eta)):
         _positive_number(label, val)
     if isinstance(n_snapshots, bool) or not isinstance(n_snapshots, int) or n_snapshots < 1:
-        raise ValueError(f"n_snapshots must be a positive integer, got {n_snapshots!r}")
+        raise SwiftExportError(f"n_snapshots must be a positive integer, got {n_snapshots!r}")
     if softening is None:
         softening = 5.0 / 7.0 * ics.median_h
     if not (isinstance(softening, (int, float)) and math.isfinite(softening) and softening > 0):
-        raise ValueError(f"softening must be a positive length (m), got {softening!r}")
+        raise SwiftExportError(f"softening must be a positive length (m), got {softening!r}")
     return _RunSettings(t_end=t_end, n_snapshots=n_snapshots, cfl=cfl, eta=eta,
                         viscosity_alpha=viscosity_alpha, gravity=scene is None or "self_gravity" in effects,
                         softening=softening)
@@ -865,7 +875,7 @@ def _eos_section(ics, eos_tables):
         lines.append(f"  {use}: 1{' ' * max(1, 34 - len(use))}# {desc}, material ID {mat_id}")
         if file_key:
             if mat_id not in eos_tables:
-                raise ValueError(f"material {mat_id} ({MATERIALS[mat_id][0]}) needs a "
+                raise SwiftExportError(f"material {mat_id} ({MATERIALS[mat_id][0]}) needs a "
                                  f"{'table' if file_key.endswith('table_file') else 'parameter'} file: "
                                  f"pass eos_tables={{{mat_id}: 'path/to/file'}}")
             lines.append(f"  {file_key}: {eos_tables[mat_id]}")
@@ -971,11 +981,12 @@ def parse_swift_params(text: str) -> dict[str, str]:
             continue
         indented = line[0] in " \t"
         if ":" not in line:
-            raise ValueError(f"line {lineno}: expected 'name: value' or 'Section:', got {raw.strip()!r}")
+            raise SwiftFileError(f"line {lineno}: expected 'name: value' or 'Section:', "
+                                 f"got {raw.strip()!r}")
         key, value = line.split(":", 1)
         key, value = key.strip(), value.strip()
         if not key:
-            raise ValueError(f"line {lineno}: a parameter without a name: {raw.strip()!r}")
+            raise SwiftFileError(f"line {lineno}: a parameter without a name: {raw.strip()!r}")
         if not indented:
             if value:
                 full = key
@@ -984,12 +995,12 @@ def parse_swift_params(text: str) -> dict[str, str]:
                 continue
         else:
             if section is None:
-                raise ValueError(f"line {lineno}: indented parameter {key!r} outside a section")
+                raise SwiftFileError(f"line {lineno}: indented parameter {key!r} outside a section")
             full = f"{section}:{key}"
         if len(value) >= 2 and value[0] == value[-1] and value[0] in "'\"":
             value = value[1:-1]
         if full in out:
-            raise ValueError(f"line {lineno}: parameter {full!r} is given twice")
+            raise SwiftFileError(f"line {lineno}: parameter {full!r} is given twice")
         out[full] = value
     return out
 
@@ -1055,7 +1066,7 @@ def _detect_kernel(f):
         for course, (_, _, swift_name) in SWIFT_KERNELS.items():
             if swift_name.lower() == str(name).strip().lower():
                 return course
-        raise ValueError(f"the snapshot's kernel {name!r} has no counterpart among the course's "
+        raise SwiftFileError(f"the snapshot's kernel {name!r} has no counterpart among the course's "
                          f"kernels ({', '.join(SWIFT_KERNELS)}); pass kernel= to convert h anyway")
     return "cubic"
 
@@ -1065,7 +1076,7 @@ def _cgs_factor(ds, name, units, exps, path):
         return float(np.ravel(ds.attrs[CGS_FACTOR])[0])
     if units is not None:
         return _unit_value(units, exps)
-    raise ValueError(f"{path}: {name} has no {CGS_FACTOR!r} attribute and the file has "
+    raise SwiftFileError(f"{path}: {name} has no {CGS_FACTOR!r} attribute and the file has "
                      "no complete /Units group; cannot convert it to SI")
 
 
@@ -1080,7 +1091,7 @@ def _read_gas_fields(g, units, path):
         name = next((nm for nm in names if g.get(nm) is not None), None)
         if name is None:
             if key in _REQUIRED_READ:
-                raise ValueError(f"{path}: no {' or '.join(names)} in /PartType0")
+                raise SwiftFileError(f"{path}: no {' or '.join(names)} in /PartType0")
             continue
         ds = g[name]
         factor = _cgs_factor(ds, name, units, exps, path)
@@ -1097,7 +1108,7 @@ def _checked_shift(shift):
     """``shift`` as three finite float64 numbers (m)."""
     s = np.asarray(shift, dtype=np.float64)
     if s.shape != (3,) or not np.all(np.isfinite(s)):
-        raise ValueError(f"shift must be three finite numbers (m), got {shift!r}")
+        raise SwiftFileError(f"shift must be three finite numbers (m), got {shift!r}")
     return s
 
 
@@ -1129,7 +1140,7 @@ def _check_rows(data, used, path):
     n = data["x"].shape[0]
     for key, arr in data.items():
         if arr.shape[0] != n:
-            raise ValueError(f"{path}: {used[key]} has {arr.shape[0]} rows, Coordinates {n}")
+            raise SwiftFileError(f"{path}: {used[key]} has {arr.shape[0]} rows, Coordinates {n}")
 
 
 def read_swift_snapshot(path: str | os.PathLike, *, kernel: str | None = None,
@@ -1169,7 +1180,7 @@ def read_swift_snapshot(path: str | os.PathLike, *, kernel: str | None = None,
         raise FileNotFoundError(f"no such file: {path}")
     with h5py.File(path, "r") as f:
         if "PartType0" not in f:
-            raise ValueError(f"{path}: no gas particles (/PartType0) in the file")
+            raise SwiftFileError(f"{path}: no gas particles (/PartType0) in the file")
         g = f["PartType0"]
         units = _units_group(f, "Units")
         kernel = _detect_kernel(f) if kernel is None else kernel
@@ -1828,7 +1839,7 @@ def _read_params(params):
     try:
         return params, parse_swift_params(params.read_text())
     except ValueError as exc:
-        raise ValueError(f"{params}: {exc}") from None
+        raise SwiftFileError(f"{params}: {exc}") from None
 
 
 def check_swift_file(path: str | os.PathLike, params: str | os.PathLike | None = None) -> list[SwiftProblem]:
