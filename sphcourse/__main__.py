@@ -299,12 +299,27 @@ def _run_plan(args):
                            resume=False, scene=make_scene(args.scene, settings))
 
 
+def _readable_checkpoint(directory, latest_checkpoint):
+    """The newest readable checkpoint; each one skipped, and none at all, said on one line."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        found = latest_checkpoint(directory)
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
+    if found is None:
+        print(f"warning: no readable checkpoint in {directory}: the run starts from the beginning",
+              file=sys.stderr)
+    return found
+
+
 def _simulate(plan, folder, progress):
     """Run the scene of ``plan`` (checkpoints into the folder); an unstable run's last good state is kept."""
     from sphcourse.solver.engine import Checkpoints, SimulationUnstable, latest_checkpoint, run
 
     out = folder.path
-    resume_from = latest_checkpoint(out / "checkpoints") if plan.resume else None
+    resume_from = _readable_checkpoint(out / "checkpoints", latest_checkpoint) if plan.resume else None
     checkpoints = Checkpoints(out / "checkpoints", plan.every) if plan.every else None
     bar, update = _progress_bar(plan.scene, progress if progress is not None else sys.stderr.isatty())
     if resume_from is not None:

@@ -151,18 +151,19 @@ def test_resume_refuses_a_folder_without_a_run(tmp_path):
 
 
 def test_unstable_run_writes_its_last_good_state(tmp_path):
-    """dt = 0.05 is ~50x the CFL limit of the Table 1 tube: the run stops at its first bad step,
-    exit code 1, with the cause, and the state before that step on disk."""
+    """dt = 0.05 is 7.3x the Courant limit of the Table 1 tube (below the 10x refused before the
+    first step): the energy bound stops the run at its first step, exit code 1, with the cause,
+    and the state before that step on disk."""
     out = tmp_path / "bad"
     res = cli("run", "sod-lab", "--set", "dt=0.05", "--output", str(out))
     assert res.returncode == 1
-    assert "simulation unstable at step 2" in res.stderr
+    assert "simulation unstable at step 1" in res.stderr
     assert "x the CFL limit" in res.stderr and "last_good.npz" in res.stderr
     info = json.loads((out / "unstable.json").read_text())
-    assert info["step"] == 2 and info["quantity"] in ("e", "rho", "x", "v", "p")
+    assert info["step"] == 1 and info["quantity"] == "E_total" and "max_energy_step" in info["problem"]
     assert "CFL limit" in info["cause"] and info["n_bad_particles"] >= 1
     with np.load(out / "last_good.npz") as z:
-        assert int(z["step"]) == 1
+        assert int(z["step"]) == 0
         assert np.all(np.isfinite(z["x"])) and np.all(z["rho"] > 0) and z["x"].shape == (400, 1)
     assert not (out / "summary.json").exists()
 

@@ -11,9 +11,11 @@ times every effect and the neighbour search separately.
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,21 +25,31 @@ import numpy as np
 
 from sphcourse.solver._jit import PARALLEL_MIN_STREAM, jit, pick, prange, serial_and_parallel
 from sphcourse.solver.effects import FIELDS, Context, Effect, make_effect, providers
-from sphcourse.solver.integrators import get_integrator
-from sphcourse.solver.kernels import get_kernel
+from sphcourse.solver.effects.base import did_you_mean
+from sphcourse.solver.integrators import INTEGRATORS, get_integrator
+from sphcourse.solver.kernels import KERNELS, get_kernel
 from sphcourse.solver.neighbours import SEARCHES, as_positions, neighbour_lists
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
 __all__ = ["Particles", "TimeControl", "Snapshots", "Scene", "SceneError", "SimulationUnstable",
-           "RunResult", "run", "Checkpoints", "save_checkpoint", "load_checkpoint", "latest_checkpoint"]
+           "RunResult", "run", "Checkpoints", "CheckpointError", "CheckpointWarning", "save_checkpoint",
+           "load_checkpoint", "latest_checkpoint", "did_you_mean"]
 
 PARTICLE_FIELDS = ("x", "v", "m", "h", "e")
 
 
 class SceneError(ValueError):
     """A scene that cannot run: missing fields, bad parameters, unknown names."""
+
+
+class CheckpointError(SceneError):
+    """A checkpoint file that cannot be read: empty, truncated, corrupt or not a checkpoint."""
+
+
+class CheckpointWarning(UserWarning):
+    """An unreadable checkpoint was skipped (:func:`latest_checkpoint`)."""
 
 
 class SimulationUnstable(RuntimeError):
@@ -48,9 +60,14 @@ class SimulationUnstable(RuntimeError):
     step, t : int, float
         The step that went bad and the time it would have reached.
     quantity : str
-        The offending field.
+        The offending field (NaN/inf, rho <= 0, e < 0), or what a bound of the time
+        control measures: ``"E_total"`` (``max_energy_step``, ``max_energy_total``),
+        ``"x"`` (``max_extent``), ``"dt"`` (a collapsed adaptive step).
+    problem : str
+        What is wrong with it; for a bound, its name and value and the measured change.
     particles : list of int
-        Indices of (up to 10 of) the offending particles.
+        Indices of (up to 10 of) the offending particles (for the energy bounds: those
+        whose energy changed most in the step).
     last_good : dict
         Copy of the state before the bad step.
     cause : str
@@ -125,6 +142,16 @@ class Particles:
         return self.fields["x"].shape[1]
 
 
+#: default stability bounds of :class:`TimeControl`, set well above what the stress suite
+#: and the course's runs reach (the measured values are in its docstring)
+MAX_ENERGY_STEP = 1.0
+MAX_ENERGY_TOTAL = 2.0
+MAX_EXTENT = 1e4
+MAX_DT_OVER_CFL = 10.0
+_BOUNDS = {"max_energy_step": MAX_ENERGY_STEP, "max_energy_total": MAX_ENERGY_TOTAL,
+           "max_extent": MAX_EXTENT, "max_dt_over_cfl": MAX_DT_OVER_CFL}
+
+
 @dataclass
 class TimeControl:
     """When to stop and how large a step to take.
@@ -137,6 +164,33 @@ class TimeControl:
     ``cfl * min_i e_i / |de_i/dt|`` (cooling particles) and by ``dt_max``; the last step is
     shortened to end exactly at ``t_end``. The run summary counts which limit set
     each step.
+
+    The stability bounds stop a runaway run (:func:`run` with ``check=True``) with
+    :class:`SimulationUnstable` naming the bound; ``None`` switches one off. With
+    S = E_kin + E_int + |E_pot| of the initial state (the totals of the run's history):
+
+    * ``max_energy_step`` (default 1): the total energy may change by at most this many
+      S in one step, and ``max_energy_total`` (default 2) by at most this many S since
+      the start. Measured (largest per step / in total, in units of S): the stress suite
+      (tests/test_stress.py) 9.0e-5 / 2.4e-3 (close encounter / the isolated planet's
+      relaxation; the four tubes at most 1.6e-6 / 6.5e-5, Sedov 5.1e-5 / 5.1e-4, the
+      collision 5.1e-5 / 6.8e-4); the course's runs: the close encounter without the
+      step cap (chapter 12) 0.337 / 0.486, the largest; with caps 0.2 h/v_p and 0.1 h/v_p
+      5.6e-3 / 1.7e-2 and 7.2e-4 / 4.5e-3; the collisions (planet-collision, chapter 11's
+      b = 0.5 with spin and 3 v_esc, 300-particle ones at 1 and 3 v_esc) 2.3e-4 / 6.0e-3;
+      forward Euler in the Table 1 tube 2.6e-3 / 4.1e-2; a binary with 10 steps an orbit
+      3.0e-3 / 8.3e-3; planet-relax (with damping) 1.7e-5 / 1.0e-3. A runaway: a fixed
+      step 10 x the CFL limit 56 in its first step; a 2-particle planet 1.97 in its second.
+    * ``max_extent`` (default 1e4): no particle may go further from the centre of the
+      initial bounding box than this many times its half-width (at least the kernel
+      support of the largest h). Measured: at most 9.6 (a Sod tube to t = 1.5 s, whose
+      free ends move about 6 half-widths per second), 1.9 in the collisions, 1.5 in the
+      close encounters; a Table 1 tube with dt = 1e10 has its particles 1.1e22 half-widths
+      out after one step.
+    * ``max_dt_over_cfl`` (default 10): a fixed ``dt`` more than this many times the
+      Courant limit min h/v_sig of the initial state is refused before the first step
+      (:class:`SceneError`, printing the limit). The course's fixed steps are at most
+      0.87 of it; ``hard_cases.clean_stop(factor)`` runs factors up to 10.
     """
 
     dt: float | None = None
@@ -147,6 +201,14 @@ class TimeControl:
     #: stop early once E_kin < stop_kinetic_fraction * |E_pot| (after t >= stop_after)
     stop_kinetic_fraction: float | None = None
     stop_after: float = 0.0
+    #: stability bounds (None switches one off): the largest change of the total energy in
+    #: one step and since the start, as fractions of the initial energy scale
+    #: E_kin + E_int + |E_pot|; the bounding region in initial extents; the largest fixed
+    #: dt in units of the initial state's CFL limit
+    max_energy_step: float | None = MAX_ENERGY_STEP
+    max_energy_total: float | None = MAX_ENERGY_TOTAL
+    max_extent: float | None = MAX_EXTENT
+    max_dt_over_cfl: float | None = MAX_DT_OVER_CFL
 
     def __post_init__(self):
         def positive(name, val, kind=float):
@@ -167,6 +229,8 @@ class TimeControl:
         self.cfl = positive("cfl", self.cfl)
         self.dt_max = positive("dt_max", self.dt_max)
         self.stop_kinetic_fraction = positive("stop_kinetic_fraction", self.stop_kinetic_fraction)
+        for name in _BOUNDS:
+            setattr(self, name, positive(name, getattr(self, name)))
         if isinstance(self.stop_after, bool) or not (
                 isinstance(self.stop_after, (int, float, np.integer, np.floating))
                 and math.isfinite(self.stop_after) and self.stop_after >= 0):
@@ -188,10 +252,15 @@ class TimeControl:
         return self.cfl is not None
 
     def describe(self) -> dict:
-        """The settings that were given, as a plain dict for run summaries."""
-        return {k: getattr(self, k) for k in ("dt", "n_steps", "t_end", "cfl", "dt_max",
-                                                "stop_kinetic_fraction", "stop_after")
-                if getattr(self, k) is not None and getattr(self, k) != 0.0}
+        """The settings that were given, as a plain dict for run summaries.
+
+        The stability bounds appear only where they differ from their defaults.
+        """
+        given = {k: getattr(self, k) for k in ("dt", "n_steps", "t_end", "cfl", "dt_max",
+                                                 "stop_kinetic_fraction", "stop_after")
+                 if getattr(self, k) is not None and getattr(self, k) != 0.0}
+        return {**given, **{k: getattr(self, k) for k, default in _BOUNDS.items()
+                            if getattr(self, k) != default}}
 
 
 @dataclass
@@ -269,11 +338,16 @@ class Scene:
         self.integrator = integrator
         try:
             get_integrator(integrator)
+        except ValueError as exc:
+            raise SceneError(f"{exc}{did_you_mean(integrator, INTEGRATORS)}") from None
+        try:
             self.kernel = get_kernel(kernel)
         except ValueError as exc:
-            raise SceneError(str(exc)) from None
+            hint = did_you_mean(kernel, KERNELS) if isinstance(kernel, str) else ""
+            raise SceneError(f"{exc}{hint}") from None
         if neighbours not in SEARCHES:
-            raise SceneError(f"unknown neighbour search {neighbours!r}; known: {', '.join(sorted(SEARCHES))}")
+            raise SceneError(f"unknown neighbour search {neighbours!r}; known: {', '.join(sorted(SEARCHES))}"
+                             f"{did_you_mean(neighbours, SEARCHES)}")
         self.neighbours = neighbours
         if isinstance(neighbour_skin, bool) or not isinstance(neighbour_skin, (int, float)) \
                 or not 0 <= neighbour_skin <= 2:
@@ -654,17 +728,76 @@ def _check_state(state, plan, step, t, last_good, scene, dt):
             problem = "is not positive" if name == "rho" else "is negative"
         if bad.any():
             idx = np.flatnonzero(bad)
-            cause = "the state became non-physical."
-            if not scene.time.adaptive and "c" in last_good:
-                limit = _cfl_dt(last_good, scene, 1.0)
-                if dt > 0.5 * limit:
-                    cause = (f"time step dt = {dt:.3g} is {dt / limit:.2g} x the CFL limit "
-                             f"h/v_sig = {limit:.3g} of the last good state; use a smaller dt or "
-                             "TimeControl(cfl=0.3, t_end=...)")
-            if cause.startswith("the state") and name in ("rho", "e"):
-                cause = ("particles interpenetrated or expanded into vacuum without enough "
-                         "viscosity; try artificial viscosity or a smaller time step")
+            cause = _dt_cause(scene, last_good, dt) or (
+                "particles interpenetrated or expanded into vacuum without enough viscosity; try "
+                "artificial viscosity or a smaller time step" if name in ("rho", "e")
+                else "the state became non-physical.")
             raise SimulationUnstable(step, t, name, idx.tolist(), problem, cause, last_good)
+
+
+def _dt_cause(scene, last_good, dt):
+    """The cause "fixed dt far above the CFL limit of the last good state", or None."""
+    if scene.time.adaptive or "c" not in last_good:
+        return None
+    limit = _cfl_dt(last_good, scene, 1.0)
+    if not dt > 0.5 * limit:
+        return None
+    return (f"time step dt = {dt:.3g} is {dt / limit:.2g} x the CFL limit h/v_sig = {limit:.3g} of the "
+            "last good state; use a smaller dt or TimeControl(cfl=0.3, t_end=...)")
+
+
+def _specific_energy(state, evolve_e):
+    """Per particle: m (v^2/2 + e + phi/2), the share of the total energy the run records."""
+    val = 0.5 * np.sum(state["v"] ** 2, axis=1)
+    if evolve_e:
+        val = val + state["e"]
+    if "phi" in state:
+        val = val + 0.5 * state["phi"]
+    return state["m"] * val
+
+
+def _energy_bound(r):
+    """(name, bound, change) of the first energy bound the last step broke, or None."""
+    tc, scale = r.scene.time, r.bounds.energy_scale
+    if not scale > 0:
+        return None
+    e = r.history["E_total"]
+    for name, bound, change in (("max_energy_step", tc.max_energy_step, abs(e[-1] - e[-2]) / scale),
+                                ("max_energy_total", tc.max_energy_total, abs(e[-1] - e[0]) / scale)):
+        if bound is not None and not change <= bound:
+            return name, bound, change
+    return None
+
+
+def _check_bounds(r, dt, last_good):
+    """Stop a runaway run: its energy changed too much, or particles left the region."""
+    tc, b, x = r.scene.time, r.bounds, r.state["x"]
+    broken = _energy_bound(r)
+    if broken is not None:
+        name, bound, change = broken
+        evolve_e = r.plan.evolve_e
+        delta = np.abs(_specific_energy(r.state, evolve_e) - _specific_energy(last_good, evolve_e))
+        worst = np.argsort(-delta, kind="stable")[:10]
+        when = "in one step" if name == "max_energy_step" else "since the start"
+        cause = _dt_cause(r.scene, last_good, dt) or (
+            f"the energy is not conserved: a time step too large for the forces, a set-up far from "
+            f"equilibrium or too few particles to resolve it (N = {x.shape[0]}); use a smaller dt or "
+            f"cfl, or more particles (TimeControl({name}=...) sets the bound, None switches it off)")
+        raise SimulationUnstable(r.step, r.t, "E_total", worst.tolist(),
+                                 f"changed by {change:.3g} x the initial energy scale E_kin + E_int + "
+                                 f"|E_pot| = {b.energy_scale:.3g} {when} (bound {name} = {bound:g}; "
+                                 "the particles listed changed most)", cause, last_good)
+    if tc.max_extent is not None and (np.any(x.min(axis=0) < b.lower) or np.any(x.max(axis=0) > b.upper)):
+        far = np.flatnonzero(np.any((x < b.lower) | (x > b.upper), axis=1))
+        reach = float(np.max(np.abs(x[far] - b.centre))) / b.half_width
+        cause = _dt_cause(r.scene, last_good, dt) or (
+            "particles are flung out: forces too strong for the time step or the resolution "
+            f"(N = {x.shape[0]}); use a smaller time step or more particles, or raise "
+            "TimeControl(max_extent=...) if they should travel that far")
+        raise SimulationUnstable(r.step, r.t, "x", far.tolist(),
+                                 f"left the bounding region ({reach:.3g} initial half-extents "
+                                 f"{b.half_width:.3g} from the centre; bound max_extent = {tc.max_extent:g})",
+                                 cause, last_good)
 
 
 @dataclass
@@ -675,8 +808,10 @@ class Checkpoints:
     time, the history so far, the time steps, the in-memory snapshots and (with a
     Verlet skin) where the neighbour lists were built, so ``run(scene,
     resume=path)`` continues exactly where the run was. Files are written
-    atomically (temporary name, then rename): an interrupted write leaves the
-    previous checkpoint intact.
+    atomically (a temporary ``.checkpoint_*.tmp``, flushed to disk, then renamed): an
+    interrupted or failed write leaves the previous checkpoint intact and removes its
+    temporary; :func:`run` removes the temporaries a killed run left before its first
+    step, and :func:`latest_checkpoint` skips a damaged newest file.
     """
 
     directory: object
@@ -691,11 +826,37 @@ class Checkpoints:
         """The file of the checkpoint at ``step``."""
         return self.directory / f"checkpoint_{step:07d}.npz"
 
+    def remove_stale(self) -> list[Path]:
+        """Remove the temporary files an interrupted write left (``.checkpoint_*.tmp``).
+
+        :func:`run` calls this before its first step; returns the files removed.
+        """
+        removed = []
+        for tmp in sorted(self.directory.glob(".checkpoint_*.tmp")):
+            try:
+                tmp.unlink()
+            except FileNotFoundError:
+                continue
+            removed.append(tmp)
+        return removed
+
 
 def latest_checkpoint(directory: str | os.PathLike) -> Path | None:
-    """The checkpoint with the highest step number in ``directory``, or None."""
-    found = sorted(Path(directory).glob("checkpoint_*.npz"))
-    return found[-1] if found else None
+    """The readable checkpoint with the highest step number in ``directory``, or None.
+
+    A newer checkpoint that cannot be read (empty, truncated, corrupt: a full disk or a
+    crash while it was written) is skipped with a :class:`CheckpointWarning` naming it,
+    and the one before it is used. Each candidate is read in full to find out.
+    """
+    for path in sorted(Path(directory).glob("checkpoint_*.npz"), reverse=True):
+        try:
+            load_checkpoint(path)
+        except CheckpointError as exc:
+            warnings.warn(f"{exc}; skipped, trying the checkpoint before it", CheckpointWarning,
+                          stacklevel=2)
+            continue
+        return path
+    return None
 
 
 def _scene_key(scene):
@@ -723,26 +884,30 @@ def save_checkpoint(path: str | os.PathLike, scene: Scene, *, step: int, t: floa
             "scene": _scene_key(scene), "format": 1}
     arrays["meta"] = np.array(json.dumps(meta))
     tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "wb") as fh:
-        np.savez(fh, **arrays)
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+            fh.flush()
+            os.fsync(fh.fileno())        # the data is on disk before the name is
+        os.replace(tmp, path)
+    except BaseException as exc:         # a full disk, a signal: leave no temporary behind
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        if isinstance(exc, OSError):
+            raise OSError(exc.errno, f"could not write checkpoint {path}: {exc.strerror or exc}") from exc
+        raise
     return path
 
 
-def load_checkpoint(path: str | os.PathLike, scene: Scene | None = None) -> dict:
-    """Read a checkpoint; with ``scene``, refuse one written by a different scene.
-
-    Returns a dict with ``step``, ``t``, ``state``, ``history``, ``dts``,
-    ``limiter``, ``snapshots`` and ``lists`` (None without a Verlet skin).
-    """
+def _read_checkpoint(path):
+    """The meta data and contents of a checkpoint file (raising whatever reading it raises)."""
     import json
 
     with np.load(path, allow_pickle=False) as z:
         meta = json.loads(str(z["meta"]))
-        if scene is not None and meta["scene"] != _scene_key(scene):
-            raise SceneError(f"checkpoint {path} was written by a different scene (or other settings) "
-                             f"than {scene.name!r}; resume with the settings of the interrupted run")
-        out = {"step": meta["step"], "t": float.fromhex(meta["t"]), "limiter": meta["limiter"],
+        if not isinstance(meta, dict) or meta.get("format") != 1:
+            raise ValueError("not a checkpoint of format 1")
+        out = {"step": int(meta["step"]), "t": float.fromhex(meta["t"]), "limiter": meta["limiter"],
                "state": {}, "history": {}, "snapshots": [{} for _ in range(meta["n_snapshots"])],
                "dts": z["dts"].copy(), "lists": None}
         for key in z.files:
@@ -756,6 +921,32 @@ def load_checkpoint(path: str | os.PathLike, scene: Scene | None = None) -> dict
                 out["snapshots"][int(parts[1])][parts[2]] = float(val) if parts[2] == "t" else val.copy()
         if "lists/x" in z.files:
             out["lists"] = (z["lists/x"].copy(), z["lists/h"].copy())
+    return meta, out
+
+
+def load_checkpoint(path: str | os.PathLike, scene: Scene | None = None) -> dict:
+    """Read a checkpoint; with ``scene``, refuse one written by a different scene.
+
+    Returns a dict with ``step``, ``t``, ``state``, ``history``, ``dts``,
+    ``limiter``, ``snapshots`` and ``lists`` (None without a Verlet skin).
+    Every array is read (and its checksum checked): a file that is missing, empty,
+    truncated or corrupt raises :class:`CheckpointError`.
+    """
+    import zipfile
+    import zlib
+
+    try:
+        meta, out = _read_checkpoint(path)
+    except FileNotFoundError:
+        raise CheckpointError(f"no checkpoint file {path}") from None
+    except (OSError, EOFError, ValueError, KeyError, TypeError, IndexError, AttributeError,
+            zipfile.BadZipFile, zlib.error) as exc:
+        why = " ".join(f"{type(exc).__name__}: {exc}".split())
+        raise CheckpointError(f"checkpoint {path} is unreadable (empty, truncated or corrupt; "
+                              f"{why})") from None
+    if scene is not None and meta["scene"] != _scene_key(scene):
+        raise SceneError(f"checkpoint {path} was written by a different scene (or other settings) "
+                         f"than {scene.name!r}; resume with the settings of the interrupted run")
     return out
 
 
@@ -773,6 +964,37 @@ class _NeighbourCache:
     h: np.ndarray | None = None
     builds: int = 0
     uses: int = 0
+
+
+@dataclass
+class _Bounds:
+    """What the stability bounds compare with: the initial energy scale and region.
+
+    ``energy_scale`` is E_kin + E_int + |E_pot| of the initial state (0: the energy
+    bounds are off); the region is the box ``|x_k - centre_k| <= limit``.
+    """
+
+    energy_scale: float
+    centre: np.ndarray
+    half_width: float
+    lower: np.ndarray
+    upper: np.ndarray
+
+    @classmethod
+    def of(cls, scene, history):
+        """The bounds of ``scene``, from its particles and the first entry of ``history``."""
+        x0 = scene.particles.fields["x"]
+        lo, hi = x0.min(axis=0), x0.max(axis=0)
+        h0 = scene.particles.fields.get("h")
+        half = max(0.5 * float(np.max(hi - lo)),
+                   scene.kernel.support * float(h0.max()) if h0 is not None else 0.0)
+        if not half > 0:
+            half = 1.0                       # one particle, no h: any unit will do
+        limit = (scene.time.max_extent or np.inf) * half
+        scale = sum(abs(float(history[k][0])) for k in ("E_kinetic", "E_internal", "E_potential"))
+        centre = 0.5 * (lo + hi)
+        return cls(energy_scale=scale if math.isfinite(scale) else 0.0, centre=centre, half_width=half,
+                   lower=centre - limit, upper=centre + limit)
 
 
 @dataclass
@@ -800,6 +1022,7 @@ class _Run:
     evaluating: float = 0.0
     stopped_by: str | None = None
     good: dict = field(default_factory=dict)
+    bounds: _Bounds | None = None
 
     def neighbours(self):
         """Current neighbour lists: rebuilt unless the skin still covers every needed pair."""
@@ -901,11 +1124,32 @@ def _start(r, check):
     r.evaluating = 0.0
     if check:
         _check_state(r.state, r.plan, 0, 0.0, {k: v.copy() for k, v in r.state.items()}, r.scene, 0.0)
+        _refuse_large_dt(r.state, r.scene)
     r.t = 0.0
     r.step = 0
     r.record()
+    r.bounds = _Bounds.of(r.scene, r.history)
     if r.scene.outputs is not None:
         r.snapshot()
+
+
+def _refuse_large_dt(state, scene):
+    """A SceneError if a fixed dt exceeds ``max_dt_over_cfl`` times the initial Courant limit.
+
+    The Courant limit is min_i h_i / v_sig,i (only in scenes with a sound speed); the
+    acceleration criterion is left out: for an orbit far outside the softening length
+    it is far stricter than the step an integrator needs.
+    """
+    tc = scene.time
+    if tc.adaptive or tc.max_dt_over_cfl is None or "c" not in state:
+        return
+    limit = _dt_limits(state, scene, 1.0)[0]
+    # (1 + 1e-9): a dt of exactly max_dt_over_cfl x the limit, computed elsewhere, may run
+    if math.isfinite(limit) and limit > 0 and tc.dt > tc.max_dt_over_cfl * limit * (1 + 1e-9):
+        raise SceneError(f"time control: the fixed dt = {tc.dt:.3g} s is {tc.dt / limit:.3g} x the "
+                         f"Courant (CFL) limit min h/v_sig = {limit:.3g} s of the initial state, more "
+                         f"than max_dt_over_cfl = {tc.max_dt_over_cfl:g}; use dt <= {limit:.3g} or an "
+                         "adaptive step TimeControl(cfl=0.3, t_end=...)")
 
 
 def _restore(r, saved):
@@ -916,6 +1160,7 @@ def _restore(r, saved):
     r.dts = list(saved["dts"])
     r.limiter.update(saved["limiter"])
     r.snapshots.extend(saved["snapshots"])
+    r.bounds = _Bounds.of(r.scene, r.history)
     if saved["lists"] is not None and r.plan.uses_neighbours:
         # the lists the uninterrupted run holds now: built at the saved positions
         lists = r.lists
@@ -963,6 +1208,8 @@ def _advance(r, step_fn, dt, check):
         _check_state(r.state, r.plan, r.step, r.t, last_good, r.scene, dt)
     r.dts.append(dt)
     r.record()
+    if check:
+        _check_bounds(r, dt, last_good)
 
 
 def _stop_rule(r):
@@ -1021,18 +1268,23 @@ def run(scene: Scene, check: bool = True, progress: Callable[[int, float], objec
         The simulation to run.
     check : bool
         Check every step for NaN/inf, non-positive density and negative internal
-        energy; on the first bad step raise :class:`SimulationUnstable` with the
-        last good state attached.
+        energy, and against the stability bounds of the time control (the change of
+        the total energy per step and in total, the bounding region; see
+        :class:`TimeControl`); on the first bad step raise :class:`SimulationUnstable`
+        with the last good state attached. A fixed ``dt`` more than
+        ``max_dt_over_cfl`` times the initial CFL limit is refused before the first
+        step (:class:`SceneError`).
     progress : callable, optional
         Called as ``progress(step, t)`` after every step (the CLI's progress bar).
     checkpoints : Checkpoints, optional
         Write the whole run state to disk every ``checkpoints.every`` steps.
     resume : str or Path, optional
-        A checkpoint file written by an earlier run of the *same* scene: the run
+        A checkpoint file written by an earlier run of the *same* scene, or a folder
+        of them (its newest readable one: :func:`latest_checkpoint`): the run
         continues from it and ends exactly as the uninterrupted run would have
         (bit for bit: the derivatives, the neighbour-list state, the history and
         the step counter all come from the file). Timings and effect reports
-        cover only the resumed part.
+        cover only the resumed part. An unreadable file raises :class:`CheckpointError`.
 
     Returns
     -------
@@ -1040,7 +1292,16 @@ def run(scene: Scene, check: bool = True, progress: Callable[[int, float], objec
         The final state, the history of the conserved totals, timings and diagnostics.
     """
     plan = scene.plan()
-    saved = load_checkpoint(resume, scene) if resume is not None else None
+    saved = None
+    if resume is not None:
+        if Path(resume).is_dir():
+            found = latest_checkpoint(resume)
+            if found is None:
+                raise CheckpointError(f"no readable checkpoint in {resume}")
+            resume = found
+        saved = load_checkpoint(resume, scene)
+    if checkpoints is not None:
+        checkpoints.remove_stale()
     r = _allocate(scene, plan, saved)
     wall0 = time.perf_counter()
     if saved is None:

@@ -12,7 +12,7 @@ import importlib
 from functools import lru_cache
 from types import MappingProxyType
 
-from sphcourse.solver.effects.base import FIELDS, Context, Effect, Param
+from sphcourse.solver.effects.base import FIELDS, Context, Effect, Param, did_you_mean
 
 #: name -> "module:Class" (imported on first use)
 EFFECTS = {
@@ -43,7 +43,8 @@ def effect_class(name: str) -> type[Effect]:
     try:
         target = EFFECTS[name]
     except (KeyError, TypeError):
-        raise ValueError(f"unknown effect {name!r}; known effects: {', '.join(sorted(EFFECTS))}") from None
+        raise ValueError(f"unknown effect {name!r}; known effects: {', '.join(sorted(EFFECTS))}"
+                         f"{did_you_mean(name, EFFECTS)}") from None
     module, cls = target.split(":")
     return getattr(importlib.import_module(module), cls)
 

@@ -11,13 +11,33 @@ declared here with their defaults; the engine calls them on every effect.
 """
 from __future__ import annotations
 
-from collections.abc import Callable
+import difflib
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-__all__ = ["FIELDS", "Effect", "Param", "Context"]
+__all__ = ["FIELDS", "Effect", "Param", "Context", "did_you_mean"]
+
+
+def did_you_mean(name: object, choices: Iterable[str]) -> str:
+    """``"; did you mean 'x'?"`` for the choice spelt closest to ``name`` (difflib), or ``""``.
+
+    Parameters
+    ----------
+    name : object
+        The unknown name that was given.
+    choices : iterable of str
+        The known names.
+
+    Returns
+    -------
+    str
+        The suggestion, to append to an error message.
+    """
+    close = difflib.get_close_matches(str(name), [str(c) for c in choices], n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""
 
 #: Every field the engine knows, with its kind: "vector" fields have shape (N, d),
 #: "scalar" fields shape (N,). The unit is SI throughout.
@@ -131,8 +151,10 @@ class Effect:
         unknown = sorted(set(params) - set(self.PARAMS))
         if unknown:
             known = ", ".join(sorted(self.PARAMS)) or "none"
+            hint = "".join(did_you_mean(u, self.PARAMS).replace("; did", f"; {u!r}: did")
+                           for u in unknown) if len(unknown) > 1 else did_you_mean(unknown[0], self.PARAMS)
             raise TypeError(f"effect {self.name!r}: unknown parameter(s) {', '.join(map(repr, unknown))}; "
-                            f"known parameters: {known}")
+                            f"known parameters: {known}{hint}")
         self.params = {}
         for key, spec in self.PARAMS.items():
             value = params.get(key, spec.default)
