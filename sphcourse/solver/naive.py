@@ -40,8 +40,14 @@ def pair_geometry(x: ArrayLike, h: ArrayLike, kernel: str | Kernel = "cubic"
 
 
 def density(x: ArrayLike, m: ArrayLike, h: ArrayLike, kernel: str | Kernel = "cubic") -> np.ndarray:
-    r""":math:`\rho_i = \sum_j m_j W_{ij}` (Eqn. 2) as a matrix-vector product."""
-    _, r, hij, W, _ = pair_geometry(x, h, kernel)
+    r""":math:`\rho_i = \sum_j m_j W_{ij}` (Eqn. 2) as a matrix-vector product (no gradient needed)."""
+    kern = get_kernel(kernel)
+    x = np.asarray(x, dtype=np.float64)
+    if x.ndim == 1:
+        x = x[:, None]
+    h = np.broadcast_to(np.asarray(h, dtype=np.float64), (x.shape[0],))
+    r = np.sqrt(np.sum((x[:, None, :] - x[None, :, :]) ** 2, axis=-1))
+    W = kern.W_numpy(r, 0.5 * (h[:, None] + h[None, :]), x.shape[1])      # h_ij of Eqn. 7
     n = W.shape[0]
     # the self term uses h_i (the compiled sum does the same; h_ii = h_i anyway)
     return W @ np.broadcast_to(np.asarray(m, dtype=np.float64), (n,))
