@@ -4,7 +4,7 @@ Commands
 --------
 list
     Print every built-in scene with a one-line description.
-run SCENE [--set name=value ...] --output DIR [--overwrite] [--checkpoint-every K] [--progress]
+run SCENE [--set name=value ...] --output DIR [--overwrite] [--checkpoint-every K] [--progress] [--force]
     Run a scene; write the run folder DIR (:mod:`sphcourse.course.run_folder`):
     DIR/final.npz, DIR/summary.json, DIR/history.csv (energies, momentum and angular
     momentum at every step) and DIR/profiles.png (3-D: also DIR/PlanetNNNN.dat; a
@@ -24,14 +24,14 @@ student-notebooks OUTDIR [--source DIR] [--zip FILE] [--overwrite]
     Write student versions of the notebooks (solutions removed, outputs cleared, the
     book's MyST markup as plain Markdown) into OUTDIR; with --zip also all of them as one
     zip. Notebooks of the same names already in OUTDIR are replaced only with --overwrite.
-make-planet N OUTDIR [--method sea|lattice] [--overwrite]
+make-planet N OUTDIR [--method sea|lattice] [--overwrite] [--force]
     Write a Jupiter-like n = 1 polytrope of about N particles as OUTDIR/PlanetNNNN.dat.
 figures project1|project2 OUTDIR [--run DIR ...] [--no-stamp] [--overwrite] [--quick]
     Write a project's report figures (PDF + 300 dpi PNG, provenance in their metadata
     and stamped under each), its movies (mp4 + GIF), results.md and manifest.json: from
     the course's reference runs, or with --run from the saved run folder(s) DIR (yours;
     the figures a saved run cannot give are skipped, each with a line saying which run would).
-swift-export SCENE OUTDIR [--set name=value ...] [--threads N] [--overwrite]
+swift-export SCENE OUTDIR [--set name=value ...] [--threads N] [--overwrite] [--force]
     Write a 3-D scene as SWIFT initial conditions (OUTDIR/SCENE.hdf5) and its SWIFT
     parameter file (OUTDIR/SCENE.yml); print the configure and run command lines.
 swift-check FILE [--params PARAMS.yml]
@@ -50,6 +50,12 @@ refused with the first's pid); the folder is created, test-written and its free 
 compared with an estimate before anything runs; results are moved in file by file, so
 a file added meanwhile is kept; scratch files are removed on every exit (Ctrl-C and
 SIGTERM included), and what a killed run left is removed by the next run on the folder.
+
+Memory
+------
+``run``, ``make-planet`` and ``swift-export`` estimate the memory a scene needs before
+allocating it (:mod:`sphcourse.solver.resources`) and refuse, with the estimate and the
+available memory, a scene that does not fit; ``--force`` goes ahead anyway.
 
 Exit codes
 ----------
@@ -279,7 +285,7 @@ def _resume_plan(args):
         raise UsageError(f"{out / 'run.json'} cannot be read ({type(exc).__name__}): not the record of a "
                          "sphcourse run") from None
     return SimpleNamespace(out=out, name=scene_name, settings=settings, every=every, resume=True,
-                           scene=make_scene(scene_name, settings))
+                           scene=make_scene(scene_name, settings, force=args.force))
 
 
 def _run_plan(args):
@@ -296,7 +302,7 @@ def _run_plan(args):
     if every is not None and every < 1:
         raise UsageError(f"--checkpoint-every must be a positive integer, got {every}")
     return SimpleNamespace(out=Path(args.output), name=args.scene, settings=settings, every=every,
-                           resume=False, scene=make_scene(args.scene, settings))
+                           resume=False, scene=make_scene(args.scene, settings, force=args.force))
 
 
 def _readable_checkpoint(directory, latest_checkpoint):
@@ -412,7 +418,7 @@ def _cmd_planet(args):
     with OutputFolder(args.outdir, _planet_rules(), overwrite=args.overwrite, need_bytes=need,
                       need_what=f"a Planet file of {args.n} particles (about 230 bytes each)") as folder:
         _report_folder(folder)
-        planet = make_planet(args.n, method=args.method, seed=args.seed)
+        planet = make_planet(args.n, method=args.method, seed=args.seed, force=args.force)
         out = folder.path / f"Planet{planet.n}.dat"
         if out.exists() or out.is_symlink():
             if out.is_symlink() or not out.is_file():
@@ -497,7 +503,7 @@ def _cmd_swift_export(args):
 
     if args.threads < 1:
         raise UsageError(f"--threads must be a positive integer, got {args.threads}")
-    scene = make_scene(args.scene, _parse_settings(args.set))
+    scene = make_scene(args.scene, _parse_settings(args.set), force=args.force)
     if scene.particles.dim != 3:
         raise UsageError(f"SWIFT export needs a 3-D scene; {args.scene!r} is {scene.particles.dim}-D")
     names = {f"{args.scene}.hdf5", f"{args.scene}.yml"}
@@ -529,6 +535,8 @@ def _cmd_swift_export(args):
 def _add_run_parser(sub):
     """The ``run`` sub-command's arguments."""
     p = sub.add_parser("run", help="run a scene and write its results")
+    p.add_argument("--force", action="store_true",
+                   help="go ahead even when the estimated memory exceeds the available memory")
     p.add_argument("scene", nargs="?", help="scene name (see: python -m sphcourse list)")
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="override a scene parameter (repeatable)")
@@ -566,6 +574,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="replace notebooks of the same names (and the zip) already there")
     p.set_defaults(func=_cmd_student)
     p = sub.add_parser("make-planet", help="write a Jupiter-like polytrope as a Planet file")
+    p.add_argument("--force", action="store_true",
+                   help="go ahead even when the estimated memory exceeds the available memory")
     p.add_argument("n", type=int, help="number of particles wanted (the SEA method may add a few)")
     p.add_argument("outdir", type=Path, help="folder for PlanetNNNN.dat")
     p.add_argument("--method", choices=["sea", "lattice"], default="sea",
@@ -589,6 +599,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_figures)
     p = sub.add_parser("swift-export",
                        help="write a 3-D scene as SWIFT initial conditions and a SWIFT parameter file")
+    p.add_argument("--force", action="store_true",
+                   help="go ahead even when the estimated memory exceeds the available memory")
     p.add_argument("scene", help="scene name (see: python -m sphcourse list)")
     p.add_argument("outdir", type=Path, help="folder for SCENE.hdf5 and SCENE.yml")
     p.add_argument("--set", action="append", metavar="NAME=VALUE",

@@ -22,6 +22,7 @@ import inspect
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from sphcourse.scenes._params import _did_you_mean
 from sphcourse.scenes.planets import (
     collision_scene,
     data_file,
@@ -43,11 +44,12 @@ from sphcourse.scenes.shock_tubes import (
     sod_lab_inviscid,
 )
 from sphcourse.solver.engine import Scene, SceneError
+from sphcourse.solver.resources import MemoryGuardError, forced
 
 __all__ = ["SCENES", "SceneEntry", "get_scene", "make_scene", "shock_tube", "sod_lab", "sod_lab_inviscid",
            "sod", "SOD_LEFT", "SOD_RIGHT", "TABLE1_LEFT", "TABLE1_RIGHT", "planet_scene", "planet_relax",
            "planet_evolve", "planet_collision", "collision_scene", "mutual_escape_speed", "shipped_planets",
-           "data_file"]
+           "data_file", "MemoryGuardError"]
 
 
 @dataclass(frozen=True)
@@ -81,11 +83,21 @@ SCENES = {
 
 
 def get_scene(name: str) -> SceneEntry:
-    """The registry entry of scene ``name``; a SceneError listing the known scenes if there is none."""
+    """The registry entry of scene ``name``; a SceneError listing the known scenes if there is none.
+
+    The message ends with the closest known name (``did you mean 'sod-lab'?``, difflib).
+    """
     try:
         return SCENES[name]
     except (KeyError, TypeError):
-        raise SceneError(f"unknown scene {name!r}; known scenes: {', '.join(sorted(SCENES))}") from None
+        raise SceneError(f"unknown scene {name!r}; known scenes: {', '.join(sorted(SCENES))}"
+                         f"{_did_you_mean(name, sorted(SCENES))}") from None
+
+
+def _unknown_parameter(name: str, key: object, params: dict[str, object]) -> SceneError:
+    """The SceneError for a parameter ``key`` scene ``name`` does not have, with the closest one."""
+    return SceneError(f"scene {name!r} has no parameter {key!r}; known parameters: {', '.join(params)}"
+                      f"{_did_you_mean(key, params)}")
 
 
 def _parse_value(name: str, text: str, default: object) -> object:
@@ -117,24 +129,30 @@ def _parse_value(name: str, text: str, default: object) -> object:
     return text
 
 
-def make_scene(name: str, settings: dict[str, str] | None = None, **overrides: object) -> Scene:
+def make_scene(name: str, settings: dict[str, str] | None = None, *, force: bool = False,
+               **overrides: object) -> Scene:
     """Build scene ``name``; ``settings`` maps parameter names to strings (from ``--set``).
 
     Each string is parsed following the type of the parameter's default;
     ``overrides`` are passed on as they are and win over ``settings``. Unknown
-    parameter names are refused with the list of known ones (a SceneError).
+    parameter names are refused with the list of known ones and the closest
+    (a SceneError: ``did you mean 'alpha'?``).
+
+    Every scene estimates the memory its particles will need before it allocates them
+    (:mod:`sphcourse.solver.resources`) and refuses a scene that does not fit in the
+    available memory with a :class:`~sphcourse.solver.resources.MemoryGuardError`
+    naming both numbers; ``force=True`` (the command line's ``--force``) builds it anyway.
     """
     entry = get_scene(name)
     params = entry.parameters()
     kwargs = {}
     for key, text in (settings or {}).items():
         if key not in params:
-            raise SceneError(f"scene {name!r} has no parameter {key!r}; "
-                             f"known parameters: {', '.join(params)}")
+            raise _unknown_parameter(name, key, params)
         kwargs[key] = _parse_value(key, text, params[key])
     for key, value in overrides.items():
         if key not in params:
-            raise SceneError(f"scene {name!r} has no parameter {key!r}; "
-                             f"known parameters: {', '.join(params)}")
+            raise _unknown_parameter(name, key, params)
         kwargs[key] = value
-    return entry.factory(**kwargs)
+    with forced(force):
+        return entry.factory(**kwargs)

@@ -17,8 +17,20 @@ import numpy as np
 from sphcourse.constants import JUPITER_MASS, JUPITER_RADIUS
 from sphcourse.exact.polytrope import _radius_of_mass_fraction, polytrope_n1
 from sphcourse.io.planet_file import Planet
+from sphcourse.solver.resources import check_memory
 
-__all__ = ["make_planet", "compare_placements", "cubic_lattice", "plummer_sphere"]
+__all__ = ["make_planet", "compare_placements", "cubic_lattice", "plummer_sphere", "PLANET_CANDIDATES",
+           "sea_count"]
+
+#: candidates the cell list tests per neighbour in a planet (its cells follow the largest h):
+#: ~8 on a polytrope (the builder's buffer measured on 50 000 particles), 3.7 for even spacing
+PLANET_CANDIDATES = 8.0
+
+
+
+def sea_count(n: int) -> int:
+    """At most how many particles SEA shells place for ``n`` asked for (5923 for 5000, 49 895 for 50 000)."""
+    return int(1.02 * n) + 1000
 
 
 def _sea_positions(n, M, R, seed):
@@ -51,7 +63,7 @@ def _lattice_positions(n, M, R, seed):
 
 
 def make_planet(n: int, method: str = "sea", M: float = JUPITER_MASS, R: float = JUPITER_RADIUS,
-                eta: float = 1.2, seed: int = 0) -> Planet:
+                eta: float = 1.2, seed: int = 0, force: bool = False) -> Planet:
     """A Jupiter-like n = 1 polytrope of ``n`` equal-mass particles, at rest, centred.
 
     The density written is the SPH density of the particles (``density_h_solve``
@@ -70,23 +82,37 @@ def make_planet(n: int, method: str = "sea", M: float = JUPITER_MASS, R: float =
         Smoothing-length factor of Eqn. (10) for the SPH density.
     seed : int
         Seed of the placement's random numbers (seagen's shell rotations, the lattice's orientation).
+    force : bool
+        Place the particles even when the estimated memory (placement, the density solve's
+        neighbour lists, the particles: :func:`sphcourse.solver.resources.estimate_memory`)
+        exceeds the available memory; without it such an ``n`` is refused at once, before
+        anything is allocated.
 
     Returns
     -------
     Planet
         The particles: exactly ``n`` on the lattice, about ``n`` on SEA shells.
+
+    Raises
+    ------
+    MemoryGuardError
+        (a ValueError) When ``n`` particles would not fit in the available memory,
+        with the estimate and the available memory.
     """
     from sphcourse.solver.effects.density import density_and_h
     from sphcourse.solver.kernels import get_kernel
 
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 100:
         raise ValueError(f"n must be an integer >= 100, got {n!r}")
+    if method not in ("sea", "lattice"):
+        raise ValueError(f"unknown placement {method!r}; known: lattice, sea")
+    check_memory(f"make_planet(n={int(n)}, method={method!r})",
+                 sea_count(int(n)) if method == "sea" else int(n), 3, eta=eta, run=False, solve_h=True,
+                 candidates=PLANET_CANDIDATES, placement=method, force=force)
     if method == "sea":
         x = _sea_positions(int(n), M, R, seed)
-    elif method == "lattice":
-        x = _lattice_positions(int(n), M, R, seed)
     else:
-        raise ValueError(f"unknown placement {method!r}; known: lattice, sea")
+        x = _lattice_positions(int(n), M, R, seed)
     n = x.shape[0]
     x = x - x.mean(axis=0)
     m = np.full(n, M / n)
@@ -122,6 +148,7 @@ def plummer_sphere(n: int, seed: int = 0, a: float = 1.0, r_max: float = 10.0) -
     The cumulative mass is :math:`M(r)/M = r^3/(r^2 + a^2)^{3/2}`; radii beyond
     ``r_max * a`` are redrawn. A centrally concentrated test case for gravity.
     """
+    check_memory(f"plummer_sphere(n={n})", n, 3, run=False, placement="plummer")
     rng = np.random.default_rng(seed)
     out = np.empty((0, 3))
     while out.shape[0] < n:
@@ -136,6 +163,7 @@ def plummer_sphere(n: int, seed: int = 0, a: float = 1.0, r_max: float = 10.0) -
 # --- Sedov-Taylor blast -----------------------------------------------------------------------
 def cubic_lattice(n_side: int, size: float = 1.0) -> np.ndarray:
     """``n_side**3`` points on a cubic lattice filling the cube ``[-size/2, size/2]^3`` (cell centres)."""
+    check_memory(f"cubic_lattice(n_side={n_side})", int(n_side) ** 3, 3, run=False, placement="cubic")
     g = (np.arange(n_side) + 0.5) * (size / n_side) - 0.5 * size
     X, Y, Z = np.meshgrid(g, g, g, indexing="ij")
     return np.column_stack([X.ravel(), Y.ravel(), Z.ravel()])

@@ -1,15 +1,17 @@
 """Planet scenes (Project 2): relaxation, an isolated planet, collisions."""
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from sphcourse.constants import G
-from sphcourse.io.planet_file import Planet, read_planet
-from sphcourse.scenes._params import _number
-from sphcourse.scenes.initial_conditions import make_planet
+from sphcourse.io.planet_file import Planet, PlanetEquilibriumWarning, read_planet
+from sphcourse.scenes._params import _in_units, _number
+from sphcourse.scenes.initial_conditions import PLANET_CANDIDATES, make_planet, sea_count
 from sphcourse.solver.engine import Particles, Scene, SceneError, TimeControl
+from sphcourse.solver.resources import check_memory
 
 __all__ = ["data_file", "planet_effects", "planet_scene", "planet_relax", "planet_evolve", "shipped_planets",
            "mutual_escape_speed", "collision_scene", "planet_collision"]
@@ -63,6 +65,12 @@ def planet_effects(gamma: float = 2.0, eta: float = 1.2, gravity: str = "brute",
             ("self_gravity", {"method": gravity, "theta": theta})]
 
 
+def _check_planet_memory(what: str, n: int, eta: float, gravity: object) -> None:
+    """Refuse a planet run of ``n`` particles that would not fit in the available memory."""
+    check_memory(what, n, 3, eta=eta, solve_h=True, candidates=PLANET_CANDIDATES,
+                 gravity="tree" if gravity == "tree" else "brute")
+
+
 def planet_scene(planet: Planet, name: str, description: str, relax: bool = False, gamma: float = 2.0,
                  eta: float = 1.2, tau: float = 0.5, t_end: float = 10.0, cfl: float = 0.3,
                  stop_fraction: float = 1e-4, stop_after: float = 3.0, gravity: str = "brute",
@@ -78,11 +86,19 @@ def planet_scene(planet: Planet, name: str, description: str, relax: bool = Fals
     Times (``tau``, ``t_end``, ``stop_after``) are in units of the dynamical time
     t_dyn = sqrt(R^3 / (G M)) of the planet (R: its outermost particle). With
     ``relax`` a damping effect (time ``tau``) is added and the run stops once
-    E_kin < ``stop_fraction`` |E_pot| (not before ``stop_after``).
+    E_kin < ``stop_fraction`` |E_pot| (not before ``stop_after``). A bad time is
+    refused in the units it was given in (``tau must be positive and finite, got
+    -0.5 t_dyn``), and a planet whose run would not fit in the available
+    memory with a :class:`~sphcourse.solver.resources.MemoryGuardError`.
     """
     gamma, eta = _number("gamma", gamma), _number("eta", eta)
     if not (gamma > 1 and eta > 0):
         raise SceneError(f"planet scene needs gamma > 1 and eta > 0, got gamma = {gamma!r}, eta = {eta!r}")
+    t_end = _in_units("t_end", t_end, "t_dyn")
+    if relax:
+        tau = _in_units("tau", tau, "t_dyn")
+        stop_after = _in_units("stop_after", stop_after, "t_dyn", strict=False)
+    _check_planet_memory(f"scene {name!r} ({planet.n} particles)", planet.n, eta, gravity)
     M = float(planet.m.sum())
     R = planet.radius()
     t_dyn = float(np.sqrt(R**3 / (G * M)))
@@ -113,11 +129,15 @@ def planet_relax(file: str = "Planet1035.dat", gamma: float = 2.0, eta: float = 
     if n > 0:
         if n < 100:            # make_planet's own minimum
             raise SceneError(f"n = {n} is too few particles for a planet (at least 100)")
+        eta = _number("eta", eta)
+        _check_planet_memory(f"scene 'planet-relax' with n = {n}", sea_count(int(n)), eta, gravity)
         planet = make_planet(int(n))
         label = f"a generated {planet.n}-particle polytrope"
     else:
         path = _planet_path(file)
-        planet = read_planet(path)
+        with warnings.catch_warnings():      # a planet far from equilibrium is what relaxing is for
+            warnings.simplefilter("ignore", PlanetEquilibriumWarning)
+            planet = read_planet(path)
         label = Path(path).name
     return planet_scene(planet, "planet-relax",
                         f"relax {label} with damping (tau = {tau} t_dyn)", relax=True,
@@ -165,13 +185,16 @@ def collision_scene(planet: Planet, v_rel: float | None = None, impact_parameter
     :math:`\mathbf v = \boldsymbol\omega\times\mathbf r` with :math:`\boldsymbol\omega = (0, 0, 2\pi/T)`
     about each planet's centre. ``t_end`` is in units of the time to contact at v_rel.
     """
+    separation = _in_units("separation", separation, "(R1+R2)")
+    impact_parameter = _in_units("impact_parameter", impact_parameter, "(R1+R2)", strict=False)
+    t_end = _in_units("t_end", t_end, "t_contact")     # units of the time to contact
+    _check_planet_memory(f"scene {name!r} (2 x {planet.n} particles)", 2 * planet.n, _number("eta", eta),
+                         gravity)
     M = float(planet.m.sum())
     com = (planet.m[:, None] * planet.x).sum(axis=0) / M
     x0 = planet.x - com
     v0 = planet.v - (planet.m[:, None] * planet.v).sum(axis=0) / M
     R = float(np.max(np.linalg.norm(x0, axis=1)))
-    if not (separation > 0 and impact_parameter >= 0):
-        raise SceneError("separation must be > 0 and impact_parameter >= 0")
     v = mutual_escape_speed(M, R, M, R) if v_rel is None else _number("v_rel", v_rel)
     if not v >= 0:
         raise SceneError(f"v_rel must be >= 0, got {v_rel!r}")
@@ -213,7 +236,10 @@ def planet_collision(file: str = "relaxed/Planet1035.dat", v_rel_over_escape: fl
     planet = read_planet(_planet_path(file))
     M = float(planet.m.sum())
     R = planet.radius()
-    v = _number("v_rel_over_escape", v_rel_over_escape) * mutual_escape_speed(M, R, M, R)
+    ratio = _number("v_rel_over_escape", v_rel_over_escape)
+    if not ratio >= 0:                 # said in the unit it was given in, not in m/s
+        raise SceneError(f"v_rel must be >= 0, got v_rel_over_escape = {ratio!r} v_esc")
+    v = ratio * mutual_escape_speed(M, R, M, R)
     return collision_scene(planet, v_rel=v, impact_parameter=impact_parameter, separation=separation,
                            spin_period=spin_period, t_end=t_end, cfl=cfl, gravity=gravity, theta=theta,
                            energy_form=energy_form)

@@ -9,6 +9,8 @@ import numpy as np
 from sphcourse.exact.riemann import exact_solution
 from sphcourse.scenes._params import _number
 from sphcourse.solver.engine import Particles, Scene, SceneError, Snapshots, TimeControl
+from sphcourse.solver.kernels import get_kernel
+from sphcourse.solver.resources import check_memory
 
 __all__ = ["shock_tube", "shock_tube_effects", "sod_lab", "sod_lab_inviscid", "sod", "SOD_LAB_DEFAULTS",
            "SOD_LAB_INVISCID_DEFAULTS", "SOD_DEFAULTS", "TABLE1_LEFT", "TABLE1_RIGHT", "SOD_LEFT",
@@ -58,6 +60,41 @@ def shock_tube_effects(gamma: float, sound_speed: str = "manual", viscosity: dic
     return effects
 
 
+def _fixed_steps(dt, n_steps, t_end, cfl):
+    """The number of steps of a fixed-dt tube (0 when adaptive or not a valid time control)."""
+    if cfl is not None:
+        return 0
+    if t_end is None:
+        return int(n_steps) if isinstance(n_steps, (int, np.integer)) and n_steps > 0 else 0
+    try:
+        steps = float(t_end) / float(dt)
+    except (TypeError, ValueError, ZeroDivisionError):
+        return 0
+    return int(min(steps, 1e18)) + 1 if np.isfinite(steps) and steps > 0 else 0
+
+
+def _check_tube_memory(name, n_left, n_right, eta, dx_l, dx_r, variable_h, kernel, neighbours,
+                       dt, n_steps, t_end, cfl, snapshot_every):
+    """Refuse a tube whose run would not fit in the available memory (before allocating it)."""
+    try:
+        support = get_kernel(kernel).support
+    except ValueError:                      # the Scene refuses the name itself, afterwards
+        support = 2.0
+    if variable_h:                          # h = eta dx on each side: 2 support eta neighbours
+        entries = 2.0 * support * eta * (n_left + n_right)
+    else:                                   # one h = eta max(dx): more neighbours on the denser side
+        h = eta * max(dx_l, dx_r)
+        entries = 2.0 * support * h * (n_left / dx_l + n_right / dx_r)
+    n = n_left + n_right
+    steps = _fixed_steps(dt, n_steps, t_end, cfl)
+    every = snapshot_every if isinstance(snapshot_every, (int, np.integer)) and snapshot_every > 0 else 0
+    check_memory(f"scene {name!r} with n_left = {n_left} ({n} particles"
+                 + (f", {steps} steps)" if steps else ")"), n, 1,
+                 neighbours=entries / n, support=support,
+                 search=neighbours if isinstance(neighbours, str) else "cell",
+                 steps=steps, snapshots=steps // every + 2 if every else 0)
+
+
 def shock_tube(left: Sequence[float], right: Sequence[float], n_left: int = 320, x_min: float = -0.6,
                x_max: float = 0.6, gamma: float = 1.4, eta: float = 1.3, viscosity: bool = True,
                alpha: float = 1.0, beta: float = 1.0, eps: float = 0.1, sound_speed: str = "manual",
@@ -100,6 +137,8 @@ def shock_tube(left: Sequence[float], right: Sequence[float], n_left: int = 320,
     n_right = int(round(x_max / dx_r))
     if n_right < 1:
         raise SceneError("the right-hand side holds no particle")
+    _check_tube_memory(name, n_left, n_right, eta, dx_l, dx_r, variable_h, kernel, neighbours,
+                       dt, n_steps, t_end, cfl, snapshot_every)
     x = np.concatenate([x_min + dx_l * np.arange(n_left), dx_r * np.arange(1, n_right + 1)])
     left_side = x < 0
     v = np.where(left_side, u_l, u_r)
