@@ -3,21 +3,18 @@
 A scene or planet whose estimated memory exceeds the available memory is refused at once
 (:class:`sphcourse.solver.resources.MemoryGuardError`, with both numbers) before anything
 is allocated; ``force=True`` lets it through. Unknown scene and parameter names get the
-closest known name; times are echoed in the units they were given in. The last tests
-measure the estimate against the real peak memory of a run in a subprocess.
+closest known name; times are echoed in the units they were given in. How close the
+estimate is to the real peak memory is measured by ``python -m benchmarks.memory`` (a
+benchmark, not a test: with a cold numba cache the compiler's memory lands in the peak).
 """
 from __future__ import annotations
 
-import json
-import os
 import re
 import resource
-import subprocess
 import sys
 import tracemalloc
 from pathlib import Path
 
-import numba
 import pytest
 
 from sphcourse.scenes import SCENES, MemoryGuardError, initial_conditions, make_scene, planets, shock_tube
@@ -268,92 +265,3 @@ def test_tau_in_dynamical_times_not_seconds():
     damping = [e for e in scene.effects if e.name == "damping"][0]
     assert damping.tau == pytest.approx(0.25 * scene.meta["t_dyn"])
     assert "tau = 0.25 t_dyn" in scene.description
-
-
-# --- how good the estimate is: measured in a subprocess ----------------------------------------
-MEASURE = r"""
-import gc, json, resource, sys
-from sphcourse.scenes import make_scene
-from sphcourse.scenes.initial_conditions import make_planet
-from sphcourse.solver import resources
-from sphcourse.solver.engine import run
-
-def rss():
-    with open("/proc/self/statm") as fh:
-        return int(fh.read().split()[1]) * resource.getpagesize()
-
-def maxrss():
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-
-estimates = []
-plain = resources.estimate_memory
-def recording(*args, **kwargs):          # the estimates the library's own checks make
-    est = plain(*args, **kwargs)
-    estimates.append(est.total)
-    return est
-resources.estimate_memory = recording
-
-class Enough(Exception):
-    pass
-
-def steps(k):
-    def progress(step, t):
-        if step >= k:
-            raise Enough
-    return progress
-
-def run_some(scene, k):
-    try:
-        run(scene, progress=steps(k))
-    except Enough:
-        pass
-
-case, n = sys.argv[1], int(sys.argv[2])
-if case == "sod-lab":
-    # the Table 1 tube at n_left = n, stable at that resolution: an adaptive step, 20 steps
-    run_some(make_scene("sod-lab", n_left=4000, cfl=0.3, t_end=0.2), 2)  # compile, start the threads
-    gc.collect(); estimates.clear(); base, peak0 = rss(), maxrss()
-    run_some(make_scene("sod-lab", n_left=n, cfl=0.3, t_end=0.2), 20)
-elif case.startswith("planet"):
-    gravity = case.split("-")[1]
-    run_some(make_scene("planet-relax", n=2500, gravity=gravity), 2)
-    gc.collect(); estimates.clear(); base, peak0 = rss(), maxrss()
-    run_some(make_scene("planet-relax", n=n, gravity=gravity), 5)
-else:
-    make_planet(2500)
-    gc.collect(); estimates.clear(); base, peak0 = rss(), maxrss()
-    make_planet(n)
-print(json.dumps({"base": base, "peak_before": peak0, "peak": maxrss(), "estimate": max(estimates)}))
-"""
-
-
-def measure(case, n):
-    """(estimate, measured peak increase, warm-up peak above the base) of ``case`` in a fresh interpreter."""
-    res = subprocess.run([sys.executable, "-c", MEASURE, case, str(n)], capture_output=True,
-                         text=True, cwd=ROOT, timeout=600)
-    assert res.returncode == 0, res.stderr[-3000:]
-    m = json.loads(res.stdout.strip().splitlines()[-1])
-    return m["estimate"], m["peak"] - m["base"], m["peak_before"] - m["base"]
-
-
-@pytest.mark.skipif(numba.config.DISABLE_JIT, reason="measures the compiled run's memory "
-                    "(with NUMBA_DISABLE_JIT=1 the run is slow and allocates differently)")
-@pytest.mark.skipif(not os.path.exists("/proc/self/statm"), reason="needs Linux's /proc/self/statm")
-@pytest.mark.parametrize("case, n", [("sod-lab", 100_000), ("planet-brute", 5000)])
-def test_estimate_against_measured_peak(case, n):
-    """The scene's own estimate is within a factor 0.8-3 of the measured peak memory increase.
-
-    Measured in a fresh interpreter: the resident memory after imports, compilation and a
-    small warm-up run of the same scene (``/proc/self/statm``), subtracted from the peak
-    (``ru_maxrss``) after the real run (``sod-lab`` with ``cfl = 0.3``: 20 steps; the
-    planet: 5 steps of ``planet-relax``). The docstring of :mod:`sphcourse.solver.resources` gives the ratios.
-    """
-    ratios = []
-    for _ in range(3):        # a measurement disturbed by the machine (another process compiling
-        estimate, measured, warm = measure(case, n)       # into numba's cache) is measured again
-        ratios.append(estimate / measured)
-        print(f"{case} n={n}: estimate {format_bytes(estimate)}, measured {format_bytes(measured)}, "
-              f"ratio {ratios[-1]:.2f} (warm-up peak above the base: {format_bytes(warm)})")
-        if 0.8 <= ratios[-1] <= 3.0:
-            break
-    assert 0.8 <= ratios[-1] <= 3.0, f"estimate / measured = {ratios} in three fresh interpreters"

@@ -240,6 +240,7 @@ def _instructor_execute_command() -> str:
     return lines[0]
 
 
+@pytest.mark.needs_jit             # (a whole chapter in a subprocess: minutes without the compiler)
 def test_instructor_execute_command_runs_a_student_notebook(student_dir, tmp_path):
     """The page's command, verbatim, on the student version of its notebook, outside the course folder."""
     cmd = _instructor_execute_command()

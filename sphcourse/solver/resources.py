@@ -14,8 +14,8 @@ force=True)`` uses) lets a request through for users who know better.
 How good the estimate is: the estimate over the measured peak increase of the resident
 memory (``ru_maxrss`` after the run minus the resident memory before it, with imports,
 compilation and a small warm-up run of the same scene done; a fresh interpreter per case;
-the 2-core development machine, numba compiled, 2026-12; ``tests/test_faults_resources.py``
-re-measures the first and the fourth):
+the 2-core development machine, numba compiled with a warm cache, 2026-12; ``python -m
+benchmarks.memory`` measures them again):
 
 ======================================================  ========  ===========  ========
 case                                                    estimate  measured     ratio
