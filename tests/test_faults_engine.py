@@ -13,6 +13,7 @@ import errno
 
 import numpy as np
 import pytest
+from test_checkpoint import Interrupt, _interrupt_at  # the interrupted-run helpers, shared
 
 from sphcourse.io import Planet, read_planet, write_planet
 from sphcourse.scenes import make_scene
@@ -32,17 +33,6 @@ from sphcourse.solver.engine import (
     run,
     save_checkpoint,
 )
-
-
-class Interrupt(Exception):
-    pass
-
-
-def _interrupt_at(k):
-    def progress(step, t):
-        if step == k:
-            raise Interrupt
-    return progress
 
 
 def _with_time(scene, **time):
