@@ -10,7 +10,11 @@ machine:
 3. the split of the time per step into a fixed per-step overhead and the
    arithmetic per particle-step (a straight-line fit t_step = a + b N).
 
-Writes ``results.json`` and ``results.md`` (included by the book's performance page).
+Writes ``results.json`` and ``results.md``: first the tables, which the book's
+Performance page includes, then the development record it leaves out (the project's
+targets and whether the run met them, the machine's load, earlier measurements with
+their commits). ``--from-json results.json`` rewrites ``results.md`` from an earlier run
+without measuring anything.
 """
 from __future__ import annotations
 
@@ -259,7 +263,7 @@ def _md_sod_and_scaling(res):
 
 
 def _md_sph_3d(s3):
-    """The 3-D SPH step table and its throughput target."""
+    """The 3-D SPH step table."""
     lines = []
     lines += ["**3-D SPH step (jittered lattice, "
               f"{s3['neighbours_per_particle']:.0f} neighbours per particle; density, EOS, pressure, "
@@ -273,17 +277,16 @@ def _md_sph_3d(s3):
                      f"{r['particle_steps_per_s']:.3g} | "
                      f"{part.get('neighbour_search', 0):.1f} | {part.get('density_summation', 0):.1f} | "
                      f"{part.get('pressure_force', 0):.1f} | {part.get('monaghan_viscosity', 0):.1f} |")
-    big = [r for r in s3["rows"] if r["particles"] >= 90000]
-    if big:
-        ok = all(r["particle_steps_per_s"] >= 5e5 for r in big) and \
-            50 <= s3["neighbours_per_particle"] <= 60
-        lines += ["", f"Target: >= 5e5 particle-steps / s at N ~ 10^5 with 50-60 neighbours: "
-                      f"{'met' if ok else '**not met**'}."]
     return lines
 
 
+def _thread_rows(s3):
+    """The thread comparison's rows (those of an older results.json left out)."""
+    return [(n, t) for n, t in s3["threads"].items() if "one_thread_step_s" in t]
+
+
 def _md_threads(s3):
-    """The one-thread against all-threads table, its target and the load average."""
+    """The one-thread against all-threads table."""
     lines = []
     lines += ["", "**Threads: the same steps on one thread and on all** (runs alternate; every "
                   "step timed; the speed-up of the 10th percentile of the step times, with the "
@@ -292,43 +295,168 @@ def _md_threads(s3):
               "| particles | steps timed | 1 thread, p10 (ms) | all threads, p10 (ms) "
               "| speed-up (p10) | fastest | median | arithmetic reference |",
               "|---|---|---|---|---|---|---|---|"]
-    for n, t in s3["threads"].items():
-        if "one_thread_step_s" not in t:            # results.json of an older version
-            continue
+    for n, t in _thread_rows(s3):
         lines.append(f"| {n} | {t['steps_timed']} each | {t['one_thread_step_s']['p10'] * 1e3:.2f} | "
                      f"{t['all_threads_step_s']['p10'] * 1e3:.2f} ({t['threads']}) | "
                      f"**{t['speedup']:.2f}x** | {t['speedup_min']:.2f}x | "
                      f"{t['speedup_median']:.2f}x | {t['reference_speedup']:.2f}x |")
-    rows = [t for n, t in s3["threads"].items() if int(n) >= 4000 and "one_thread_step_s" in t]
-    if rows:
-        met = all(t["speedup"] >= 1.8 for t in rows)
-        lines += ["", f"Target: all threads >= 1.8x one thread (2 cores) at every N >= 4000: "
-                      f"{'met' if met else '**not met**'}."]
-    la = s3.get("load_average")
-    if la:
-        lines += ["", f"Load average {', '.join(f'{v:.2f}' for v in la['start'])} at the start, "
-                      f"{', '.join(f'{v:.2f}' for v in la['end'])} at the end (other processes on the "
-                      "machine slow the threaded runs most)."]
     return lines
 
 
+def _md_gravity(g):
+    """The self-gravity tables: pair rates against references, tree against brute force, threads."""
+    p, tr, th = g["pair_rate"], g["tree"], g["threads"]
+    lines = [
+        f"**(a, b) Brute-force pair rate, N = {p['n']}, {p['threads']} threads "
+        f"(median of {p['repeats']})**", "",
+        "| kernel | rate (10^6 /s) | library / it |",
+        "|---|---|---|",
+        f"| library, acceleration only | {p['library_pairs_per_s'] / 1e6:.1f} | 1 |",
+        f"| library, with potential | {p['library_with_phi_pairs_per_s'] / 1e6:.1f} | "
+        f"{p['library_pairs_per_s'] / p['library_with_phi_pairs_per_s']:.2f} |",
+        f"| Plummer-softened reference | {p['plummer_pairs_per_s'] / 1e6:.1f} | "
+        f"{p['ratio_vs_plummer']:.2f} |",
+        f"| 1/sqrt(x) sum (sqrt + divide) | {p['rsqrt_per_s'] / 1e6:.1f} | {p['ratio_vs_rsqrt']:.2f} |",
+        "",
+        f"**(c) Tree vs brute force, Plummer sphere, N = {tr['n']}** "
+        f"(brute force: {tr['brute_time_s']:.2f} s, one run)", "",
+        "| theta | tree time (s) | speed-up | median error | 99th percentile | max error |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in tr["rows"]:
+        lines.append(f"| {r['theta']} | {r['time_s']:.3f} | {r['speedup']:.1f}x | "
+                     f"{r['median_error']:.2e} | {r['p99_error']:.2e} | {r['max_error']:.2e} |")
+    lines += ["", f"**(d) Parallel speed-up of brute force** ({th['available_threads']} threads available)",
+              "", "| N | 1 thread (s) | 2 threads (s) | speed-up |", "|---|---|---|---|"]
+    for r in th["rows"]:
+        lines.append(f"| {r['n']} | {r['one_thread_s']:.3f} | {r['two_threads_s']:.3f} | "
+                     f"{r['speedup']:.2f}x |")
+    return lines
+
+
+#: the line after which ``results.md`` holds the development record; the book's Performance
+#: page includes the file up to it (``:end-before:``), so that the record stays off the page
+STUDENT_PART_ENDS = "<!-- end of the Performance page's part: the development record follows -->"
+
+#: measurements of earlier code, kept with the commits that give them (the collision
+#: benchmark's tables, benchmarks/collision*.md, are rewritten by each rerun)
+HISTORY = (
+    ("The collision benchmark before the two-level neighbour search",
+     "Before the neighbour search learnt to treat the few particles with very large smoothing "
+     "lengths separately (commit `142b310`), its cells were sized by the largest smoothing length, "
+     "so late in the collision every particle scanned about 19^3 times too many candidates. With "
+     "that code the 20 000-particle collision took 78.1 minutes (6.74 s per step), and the replay "
+     "of its last 20 steps 9.60 s per step, of which 5.02 s went to the neighbour search and "
+     "4.16 s to `density_h_solve` (measured on 2026-12-13: that table is "
+     "`git show 8aa7dc2:benchmarks/collision.md`; the replay ran `--replay-last` in a worktree at "
+     "commit `0d9c1e6`). `benchmarks/collision.md` is the same benchmark rerun with the code after "
+     "the change: the same 695 steps to the same end, the same energy drift to eleven digits, in a "
+     "ninth of the time."),
+)
+
+
+def _met(ok):
+    return "met" if ok else "**not met**"
+
+
+def _load(values):
+    return ", ".join(f"{v:.2f}" for v in values)
+
+
+def _record_sph(s3):
+    """The SPH step's targets and the machine's load average around its runs."""
+    lines = []
+    big = [r for r in s3["rows"] if r["particles"] >= 90000]
+    if big:
+        ok = all(r["particle_steps_per_s"] >= 5e5 for r in big) and 50 <= s3["neighbours_per_particle"] <= 60
+        lines += [f"- Target: >= 5e5 particle-steps / s at N ~ 10^5 with 50-60 neighbours: {_met(ok)}."]
+    rows = [t for n, t in _thread_rows(s3) if int(n) >= 4000]
+    if rows:
+        lines += ["- Target: all threads >= 1.8x one thread (2 cores) at every N >= 4000: "
+                  f"{_met(all(t['speedup'] >= 1.8 for t in rows))}."]
+    la = s3.get("load_average")
+    if la:
+        lines += [f"- Load average during the SPH runs: {_load(la['start'])} at the start, "
+                  f"{_load(la['end'])} at the end (other processes on the machine slow the threaded "
+                  "runs most)."]
+    return lines
+
+
+def _record_gravity(g):
+    """The self-gravity targets (``benchmarks.gravity.TARGETS``) and the load average around its runs."""
+    t, met, n = g["targets"], g["targets_met"], g["tree"]["n"]
+    return [
+        f"- Target: library pair rate >= {t['brute_vs_plummer']} of the Plummer reference's: "
+        f"{_met(met['brute_vs_plummer'])}; >= {t['brute_vs_rsqrt']} of the 1/sqrt(x) sum's: "
+        f"{_met(met['brute_vs_rsqrt'])}.",
+        f"- Target at theta = 0.5: tree speed-up >= {t['tree_speedup']:.0f}x: {_met(met['tree_speedup'])}"
+        f"{'' if n >= 100_000 else ' (the target is for N = 10^5)'}; median error < "
+        f"{t['tree_median_error']:.0e}: {_met(met['tree_median_error'])}.",
+        f"- Target: brute force on 2 threads >= {t['parallel_speedup']}x one thread: "
+        f"{_met(met['parallel_speedup'])}.",
+        f"- Load average during the gravity runs: {_load(g['load_average_start'])} at the start, "
+        f"{_load(g['load_average_end'])} at the end; {g['wall_s']:.0f} s in all.",
+    ]
+
+
+def development_record(res):
+    """The part of ``results.md`` that the Performance page leaves out.
+
+    The targets the code was tuned to, with whether this run met them, the machine's
+    load average around the runs, and the history of the measurements (with commits).
+    """
+    lines = [STUDENT_PART_ENDS, "", "## Development record", "",
+             "Not shown on the book's Performance page: what the project aimed for and whether this "
+             f"run met it, the load on the machine ({res['machine'].get('node', '?')}) during the run, "
+             "and measurements of earlier code.", ""]
+    if res.get("sph_3d"):
+        lines += _record_sph(res["sph_3d"])
+    if res.get("gravity"):
+        lines += _record_gravity(res["gravity"])
+    for heading, text in HISTORY:
+        lines += ["", f"### {heading}", "", text]
+    return lines + [""]
+
+
 def markdown(res):
-    """``results.md`` from the measurements in ``results.json``."""
+    """``results.md`` from the measurements in ``results.json``.
+
+    First the tables the Performance page shows, then, after :data:`STUDENT_PART_ENDS`,
+    the development record (:func:`development_record`).
+    """
     lines = _md_sod_and_scaling(res)
     s3 = res.get("sph_3d")
     if s3:
-        lines += _md_sph_3d(s3) + _md_threads(s3)
-        lines.append("")
-    if res.get("gravity_md"):
-        lines += [res["gravity_md"], ""]
-    return "\n".join(lines)
+        lines += _md_sph_3d(s3) + _md_threads(s3) + [""]
+    if res.get("gravity"):
+        g = res["gravity"]
+        mc = g["machine"]
+        lines += [f"**Softened self-gravity**{' (quick run)' if g['quick'] else ''}, {mc['cpus']} CPUs, "
+                  f"numba {mc['numba']} ({mc.get('threading_layer')} threads):", ""] + _md_gravity(g) + [""]
+    return "\n".join(lines + development_record(res))
 
 
-def main(argv=None):
+def _parser():
     ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats and sizes (a smoke run)")
     ap.add_argument("--out", type=Path, default=HERE, help="folder for results.json and results.md")
+    ap.add_argument("--from-json", type=Path, default=None, metavar="RESULTS.json",
+                    help="measure nothing: write results.md into --out from a results.json of an "
+                         "earlier run (after a change of the writer)")
+    return ap
+
+
+def main(argv=None):
+    ap = _parser()
     args = ap.parse_args(argv)
+    if args.from_json is not None:
+        if args.quick:
+            ap.error("--from-json measures nothing: --quick does not go with it")
+        res = json.loads(args.from_json.read_text())
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "results.md").write_text(markdown(res))
+        print(f"wrote {args.out / 'results.md'} from {args.from_json}")
+        return 0
     repeats = 3 if args.quick else 9
     ns = [80, 320, 1280] if args.quick else [80, 160, 320, 640, 1280, 2560, 5120]
     res = {"date": datetime.now(timezone.utc).strftime("%Y-%m-%d"), "machine": machine()}
@@ -347,7 +475,6 @@ def main(argv=None):
     if gravity_bench is not None:
         print("gravity ...", flush=True)
         res["gravity"] = gravity_bench.run(quick=args.quick)
-        res["gravity_md"] = gravity_bench.markdown(res["gravity"])
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "results.json").write_text(json.dumps(res, indent=2) + "\n")
     md = markdown(res)

@@ -3,9 +3,13 @@
 No timing is asserted here (timing claims live in ``benchmarks/results.md``, measured by
 the full run); what is checked is that every section runs and writes its results, that the
 library and the numpy reference inside the benchmark agree, and that the tree's accuracy,
-which does not depend on the machine, is what the tables claim.
+which does not depend on the machine, is what the tables claim. The book's Performance
+page shows the tables and what they mean, and leaves the development record (commit
+hashes, targets, load averages) to the end of ``benchmarks/results.md``.
 """
+import html
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -60,3 +64,107 @@ def test_tree_error_falls_with_theta_and_meets_the_target_at_half(quick):
     assert errors == sorted(errors)
     half = next(r for r in rows if r["theta"] == 0.5)
     assert half["median_error"] < 1e-3
+
+
+# --- the Performance page speaks to students (issue 18 item 6) ----------------------------
+BOOK_PAGE = ROOT / "book" / "performance.md"
+BUILT_PAGE = ROOT / "_build" / "html" / "book" / "performance.html"
+
+#: what belongs in benchmarks/results.md's development record, never on the page
+DEVELOPMENT_ONLY = {
+    "a commit hash": r"(?<![\w.+-])(?=[0-9a-f]*[a-f])(?=[0-9a-f]*[0-9])[0-9a-f]{7,40}(?![\w+-])",
+    "a target": r"(?i)\btargets?\b",
+    "a load average": r"(?i)\bload averages?\b",
+    "git history": r"(?i)\bcommits?\b|\bgit (show|log|checkout)\b|\bworktree\b",
+}
+
+INCLUDE = re.compile(r"^```\{include\}\s+(\S+)\s*\n((?::[\w-]+:.*\n)*)```", re.M)
+
+
+def _included(path, options):
+    """The text an ``{include}`` directive puts on the page, its start-after / end-before applied."""
+    text = path.read_text()
+    opts = dict(re.findall(r"^:([\w-]+):\s*(.*?)\s*$", options, re.M))
+    assert set(opts) <= {"start-after", "end-before"}, opts
+    if "start-after" in opts:
+        assert opts["start-after"] in text, f"{path.name} lacks {opts['start-after']!r}"
+        text = text.split(opts["start-after"], 1)[1]
+    if "end-before" in opts:
+        assert opts["end-before"] in text, f"{path.name} lacks {opts['end-before']!r}"
+        text = text.split(opts["end-before"], 1)[0]
+    return text
+
+
+def page_source_with_includes(page=BOOK_PAGE):
+    """The Markdown of the page with every included file's shown part in place."""
+    src = page.read_text()
+    return INCLUDE.sub(lambda m: _included((page.parent / m.group(1)).resolve(), m.group(2)), src)
+
+
+def development_history_in(text):
+    """The kinds of development history found in ``text``, with the first match of each."""
+    found = {}
+    for what, pattern in DEVELOPMENT_ONLY.items():
+        m = re.search(pattern, text)
+        if m:
+            found[what] = m.group(0)
+    return found
+
+
+def test_the_history_patterns_catch_what_the_page_used_to_show():
+    old = ("(commit `142b310`) ... `git show 8aa7dc2:benchmarks/collision.md` ...\n"
+           "Target: all threads >= 1.8x one thread (2 cores) at every N >= 4000: met.\n"
+           "Load average 1.04, 1.15, 1.17 at the start")
+    assert set(development_history_in(old)) == set(DEVELOPMENT_ONLY)
+    assert development_history_in("| 97336 | 167.4 | 5.82e+05 | 2.12e-01 | 1035 | 2026-12-14 |") == {}
+
+
+def test_performance_page_shows_no_development_history():
+    text = page_source_with_includes()
+    assert "{include}" not in text                                 # every include resolved
+    for shown in ("library against numpy broadcasting", "3-D SPH step", "Threads: the same steps",
+                  "Tree vs brute force", "glancing collision", "Smoothing lengths at that time"):
+        assert shown in text, shown                                # the tables are on the page
+    assert "python -m benchmarks" in text and "ratio" in text
+    assert development_history_in(text) == {}
+
+
+def page_part_end():
+    """The line of results.md before which the Performance page includes it."""
+    (marker,) = re.findall(r"```\{include\} \.\./benchmarks/results\.md\n:end-before: (.+)\n```",
+                           BOOK_PAGE.read_text())
+    return marker
+
+
+def test_a_fresh_run_writes_the_record_after_the_page_part(quick):
+    _, md = quick
+    shown, record = md.split(page_part_end())
+    assert "Tree vs brute force" in shown and development_history_in(shown) == {}
+    assert "Target" in record and "Load average" in record and "142b310" in record
+
+
+def test_results_md_keeps_the_record_after_the_page_part():
+    md = (ROOT / "benchmarks" / "results.md").read_text()
+    shown, record = md.split(page_part_end())
+    assert development_history_in(shown) == {}
+    assert set(development_history_in(record)) == set(DEVELOPMENT_ONLY)
+    assert record.count("Target") >= 5 and "142b310" in record and "8aa7dc2" in record
+
+
+def test_results_md_is_rewritten_from_results_json_unchanged(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "benchmarks", "--from-json",
+                           str(ROOT / "benchmarks" / "results.json"), "--out", str(tmp_path)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert (tmp_path / "results.md").read_text() == (ROOT / "benchmarks" / "results.md").read_text()
+    assert not (tmp_path / "results.json").exists()                 # nothing measured, nothing else written
+
+
+@pytest.mark.skipif(not BUILT_PAGE.is_file(), reason="the book is not built (_build/html)")
+def test_built_performance_page_shows_no_development_history():
+    page = BUILT_PAGE.read_text()
+    article = re.search(r"<article\b.*</article>", page, re.S)    # the page's own text, no sidebar
+    body = re.sub(r"<(script|style)\b.*?</\1>", " ", article.group(0) if article else page, flags=re.S)
+    text = html.unescape(re.sub(r"<[^>]+>", " ", body))
+    assert "Tree vs brute force" in text
+    assert development_history_in(text) == {}

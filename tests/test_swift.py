@@ -453,7 +453,8 @@ PARAM_MISTAKES = {
                              "params.yml does not enable it: add 'planetary_use_Til_granite: 1'"),
     "material-not-enabled-ideal-gas": (lambda p: None,
                                        lambda t: _params_without(t, "planetary_use_idg_def"),
-                                       "material ID 0 (ideal gas"),
+                                       "SWIFT does not check this for material 0, not even a build "
+                                       "with --enable-debugging-checks"),
     "missing-eos-table": (lambda p: _ds_set(p, "MaterialIDs", lambda a: _set(a, slice(0, 5), 300)),
                           lambda t: t + "  planetary_use_SESAME_iron: 1\n",
                           "needs 'planetary_SESAME_iron_table_file'"),
@@ -520,7 +521,8 @@ def test_parameter_file_parses_and_matches_the_file(exported):
     assert "--with-hydro=planetary --with-equation-of-state=planetary --with-kernel=cubic-spline " \
            "--with-adiabatic-index=2" in text
     assert "5/3 unless configured otherwise" in text and "this scene's gamma is 2" in text
-    assert "./swift --hydro --self-gravity --threads=16 collision.yml" in text
+    assert "#   /path/to/swiftsim/swift --hydro --self-gravity --threads=16 collision.yml" in text
+    assert "replace /path/to/swiftsim/swift by the path of your SWIFT binary" in text
 
 
 def test_parameter_file_enables_every_material_and_names_tables(exported, tmp_path):
@@ -570,7 +572,8 @@ def test_cli_swift_export(tmp_path, capsys):
     assert sorted(p.name for p in out.iterdir()) == ["planet-collision.hdf5", "planet-collision.yml"]
     assert "warning: " in cap.err and "--with-adiabatic-index=2" in cap.err
     assert "--with-adiabatic-index=2" in cap.out and "--threads=8 planet-collision.yml" in cap.out
-    assert "mpirun -np 4 ./swift_mpi --hydro --self-gravity" in cap.out
+    assert "mpirun -np 4 " in cap.out and "swift_mpi --hydro --self-gravity --threads=8" in cap.out
+    assert "./swift" not in cap.out                   # no binary in the export folder
     assert check_swift_file(out / "planet-collision.hdf5", params=out / "planet-collision.yml") == []
     snap = read_swift_snapshot(out / "planet-collision.hdf5")
     assert np.ptp(snap["x"][:, 1]) > np.ptp(snap["x"][:, 2])          # the offset b = 0.5 is there

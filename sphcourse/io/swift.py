@@ -58,7 +58,11 @@ particles are within the specified domain." for a coordinate outside ``[0, BoxSi
 a non-periodic run), ``src/kernel_hydro.h`` (:math:`\gamma_K`),
 ``src/equation_of_state/planetary/eos_setup.h`` and ``equation_of_state.h`` (material
 IDs, the ``EoS:planetary_use_*`` switches, tables; the check that a material is enabled
-exists only with ``--enable-debugging-checks``), ``src/gravity_properties.c`` and
+exists only with ``--enable-debugging-checks``, and it cannot catch material 0: it compares
+the particle's material ID with the one recorded when the material is enabled, and a
+material never enabled records 0, the ideal gas's own ID; tried against a real SWIFT
+build, a file of material 0 run without ``planetary_use_idg_def: 1`` ran with negative
+pressures until it stopped with "wants a time-step below dt_min"), ``src/gravity_properties.c`` and
 ``src/hydro_properties.c`` (parameter names) and ``configure.ac`` with its option
 macros (``--with-hydro=planetary``, ``--with-equation-of-state=planetary``,
 ``--with-kernel``, ``--with-adiabatic-index`` (5/3, 7/5, 4/3 or 2; default 5/3)).
@@ -67,6 +71,7 @@ from __future__ import annotations
 
 import math
 import os
+import shlex
 import tempfile
 import warnings
 from dataclasses import dataclass, field
@@ -87,7 +92,7 @@ __all__ = ["SwiftICs", "SwiftSnapshot", "SwiftProblem", "SwiftExportWarning", "S
            "SwiftFileError", "SWIFT_KERNELS",
            "SWIFT_GAMMAS", "swift_h_factor", "material_name", "write_swift_ics",
            "swift_parameter_file", "swift_commands", "read_swift_snapshot", "check_swift_file",
-           "parse_swift_params"]
+           "parse_swift_params", "SWIFT_PLACEHOLDER"]
 
 #: course kernel name -> (SWIFT ``--with-kernel`` value, SWIFT's 3-D gamma_K = H/h,
 #: SWIFT's ``kernel_name`` as written to a snapshot's /HydroScheme "Kernel function")
@@ -668,9 +673,41 @@ def _fmt(x):
     return mant + ("e" + exp if exp else "")
 
 
+#: what the run lines call where the SWIFT binary is not known: replace it by the path of yours
+SWIFT_PLACEHOLDER = "/path/to/swiftsim/swift"
+
+
+def _swift_binaries(swift):
+    """The shell words of the SWIFT binary and of its MPI twin ``swift_mpi`` beside it."""
+    if swift is None:
+        swift = SWIFT_PLACEHOLDER
+    elif isinstance(swift, bool) or not isinstance(swift, (str, os.PathLike)) or not os.fspath(swift):
+        raise SwiftExportError(f"swift must be the path of the SWIFT binary (a str or Path), got {swift!r}")
+    swift = os.fspath(swift)
+    mpi = os.path.join(os.path.dirname(swift), "swift_mpi")
+    return shlex.quote(swift), shlex.quote(mpi)
+
+
 def swift_commands(ics: SwiftICs, params_name: str = "params.yml", *, threads: int = 16, ranks: int = 4,
-                   self_gravity: bool = True) -> dict[str, str]:
+                   self_gravity: bool = True, swift: str | os.PathLike | None = None) -> dict[str, str]:
     """The configure line and the command lines that build and run SWIFT for ``ics``.
+
+    Parameters
+    ----------
+    ics : SwiftICs
+        What :func:`write_swift_ics` returned.
+    params_name : str
+        The parameter file the run lines name (they run in its folder).
+    threads, ranks : int
+        Threads per rank, and MPI ranks of the ``run_mpi`` line.
+    self_gravity : bool
+        Whether the run lines switch on SWIFT's self-gravity.
+    swift : str or Path, optional
+        The SWIFT binary the run lines call, best an absolute path (the lines run in the
+        folder of the parameter file, not where SWIFT was built); ``swift_mpi`` is taken
+        from the same folder, where ``configure`` builds it. By default the placeholder
+        :data:`SWIFT_PLACEHOLDER` (``/path/to/swiftsim/swift``), to be replaced by the
+        path of your binary.
 
     Returns
     -------
@@ -679,13 +716,14 @@ def swift_commands(ics: SwiftICs, params_name: str = "params.yml", *, threads: i
         state, the scene's kernel and, for the ideal gas, its adiabatic index), ``run``
         (one node, ``threads`` threads) and ``run_mpi`` (``ranks`` MPI ranks, e.g. one per
         node or socket, each with ``threads`` threads; SWIFT builds ``swift_mpi`` when
-        configure finds MPI).
+        configure finds MPI). Paths with spaces or other shell characters are quoted.
     """
     if not isinstance(ics, SwiftICs):
         raise TypeError(f"swift_commands takes the SwiftICs that write_swift_ics returned, got {ics!r}")
     for label, val in (("threads", threads), ("ranks", ranks)):
         if isinstance(val, bool) or not isinstance(val, int) or val < 1:
             raise SwiftExportError(f"{label} must be a positive integer, got {val!r}")
+    binary, binary_mpi = _swift_binaries(swift)
     flags = ["--with-hydro=planetary", "--with-equation-of-state=planetary",
              f"--with-kernel={SWIFT_KERNELS[ics.kernel][0]}"]
     if 0 in ics.material_ids and ics.gamma is not None:
@@ -693,9 +731,11 @@ def swift_commands(ics: SwiftICs, params_name: str = "params.yml", *, threads: i
         if known and known[0] != "5/3":
             flags.append(f"--with-adiabatic-index={known[0]}")
     physics = "--hydro --self-gravity" if self_gravity else "--hydro"
+    params = shlex.quote(params_name)
     return {"configure": "./configure " + " ".join(flags),
-            "run": f"./swift {physics} --threads={threads} {params_name}",
-            "run_mpi": f"mpirun -np {ranks} ./swift_mpi {physics} --threads={threads} {params_name}"}
+            "run": f"{binary} {physics} --threads={threads} {params}",
+            "run_mpi": f"mpirun -np {ranks} {binary_mpi} {physics} --threads={threads} {params}"}
+
 
 @dataclass(frozen=True)
 class _RunSettings:
@@ -772,6 +812,8 @@ def _header_comment(ics, cmds):
         "#   make -j",
         f"#   {cmds['run']}",
         f"#   {cmds['run_mpi']}        # several nodes",
+        *([f"# (in this file's folder; replace {SWIFT_PLACEHOLDER} by the path of your SWIFT binary)"]
+          if SWIFT_PLACEHOLDER in cmds["run"] else []),
         *_ideal_gas_note(ics),
         f"# Internal units = the file's units: U_M = {u['mass']:g} g, U_L = {u['length']:g} cm, "
         f"U_t = {u['time']:g} s.",
@@ -865,8 +907,9 @@ def _gravity_section(ics, run):
 def _eos_section(ics, eos_tables):
     """``EoS``: each material of the file switched on, with its table or parameter file.
 
-    SWIFT's release build does not check that a material in the file is enabled and fails
-    later with misleading errors, so every ID the file uses is switched on here.
+    SWIFT's release build does not check that a material in the file is enabled (for
+    material 0 not even a ``--enable-debugging-checks`` build does) and fails later with
+    misleading errors, so every ID the file uses is switched on here.
     """
     lines = ["EoS:"]
     for mat_id in ics.material_ids:
@@ -897,7 +940,8 @@ def swift_parameter_file(ics: SwiftICs, path: str | os.PathLike | None = None, *
                          t_end: float | None = None, n_snapshots: int = 20, cfl: float | None = None,
                          eta: float | None = None, softening: float | None = None,
                          viscosity_alpha: float | None = None, eos_tables: dict | None = None,
-                         threads: int = 16, overwrite: bool = False) -> str:
+                         threads: int = 16, swift: str | os.PathLike | None = None,
+                         overwrite: bool = False) -> str:
     r"""The SWIFT parameter file (YAML) for an initial-conditions file.
 
     Parameters
@@ -932,6 +976,9 @@ def swift_parameter_file(ics: SwiftICs, path: str | os.PathLike | None = None, *
         (HM80, SESAME, ANEOS, linear, custom).
     threads : int
         Threads in the command lines written into the header comment.
+    swift : str or Path, optional
+        The SWIFT binary those command lines call (see :func:`swift_commands`; by default
+        the placeholder :data:`SWIFT_PLACEHOLDER`).
     overwrite : bool
 
     Returns
@@ -949,7 +996,8 @@ def swift_parameter_file(ics: SwiftICs, path: str | os.PathLike | None = None, *
     for mat_id in eos_tables:
         material_name(mat_id)
     eos = _eos_section(ics, eos_tables)
-    cmds = swift_commands(ics, f"{ics.path.stem}.yml", threads=threads, self_gravity=run.gravity)
+    cmds = swift_commands(ics, f"{ics.path.stem}.yml", threads=threads, self_gravity=run.gravity,
+                          swift=swift)
     sections = [_header_comment(ics, cmds), _units_section(ics), _constants_section(ics),
                 _initial_conditions_section(ics), _time_integration_section(ics, run),
                 _snapshots_section(ics, run), _statistics_section(ics, run), _sph_section(ics, run)]
@@ -1731,16 +1779,26 @@ def _material_enabled(ins, mid):
     return val is not None and bool(_int_value(val))
 
 
+#: what SWIFT does with particles of a material its parameter file does not enable
+_NOT_ENABLED_IN_SWIFT = {
+    0: "SWIFT does not check this for material 0, not even a build with --enable-debugging-checks: "
+       "it runs with negative pressures and stops later with \"wants a time-step below dt_min\"",
+}
+_NOT_ENABLED_DEFAULT = "SWIFT's release build does not check this and fails later with misleading errors"
+
+
 def _check_material_enabled(ins, mid):
-    """A material in the file is enabled: SWIFT's release build does not check it, and fails later."""
+    """A material in the file is enabled: SWIFT does not check it, and fails later.
+
+    For material 0 not even a ``--enable-debugging-checks`` build of SWIFT checks it.
+    """
     if not _material_enabled(ins, mid):
         use = _material_params(mid)[0]
         count = int(np.count_nonzero(ins.mats == mid))
         yield SwiftProblem("material-not-enabled",
                            f"material ID {mid} ({MATERIALS[mid][1]}) is used by {count} particle(s) but "
                            f"{ins.params.name} does not enable it: add '{use}: 1' to its EoS section "
-                           "(SWIFT's release build does not check this and fails later with misleading "
-                           "errors)")
+                           f"({_NOT_ENABLED_IN_SWIFT.get(mid, _NOT_ENABLED_DEFAULT)})")
 
 
 def _check_eos_table(ins, mid):
@@ -1852,7 +1910,9 @@ def check_swift_file(path: str | os.PathLike, params: str | os.PathLike | None =
     params : str or Path, optional
         The SWIFT parameter file of the run. Then also checked: every material ID in the
         file is enabled in its ``EoS`` section (SWIFT's release build does not check this
-        and fails later with misleading errors), table files are named for the
+        and fails later with misleading errors; for material 0, the course's ideal gas,
+        not even a ``--enable-debugging-checks`` build does, so this is the only guard),
+        table files are named for the
         materials that need them, the internal units are given and every single-precision
         value still fits a float32 after SWIFT converts it to them, and whether the run
         is periodic (then positions outside the box are wrapped, not an error).
