@@ -19,6 +19,8 @@
     and read back, with whose code its effects were.
 :mod:`~sphcourse.course.student`
     Student versions of the notebooks (solutions removed).
+:mod:`~sphcourse.course.refresh_outputs`
+    Storing the text outputs that nbval compares (``python -m sphcourse refresh-outputs``).
 
 Imports: every lower package (:mod:`sphcourse.solver`, :mod:`sphcourse.exact`,
 :mod:`sphcourse.io`, :mod:`sphcourse.scenes`); nothing imports this package except
