@@ -11,7 +11,7 @@ from threadcheck import need_two_threads
 #: Test files that need numba's compiled code to finish in reasonable time: with
 #: ``NUMBA_DISABLE_JIT=1`` each ran more than 100 s on the 2-core development machine
 #: (2026-12-16; they run 3-D scenes, planets, subprocesses or the whole CLI). The coverage
-#: stage of ``.ci/run`` runs the other unit tests that way and leaves these out; the normal
+#: run (``.ci/coverage``) runs the other unit tests that way and leaves these out; the normal
 #: test run (compiled) runs everything.
 NEEDS_JIT_FILES = frozenset({
     "test_benchmarks.py", "test_checkpoint.py", "test_cli.py", "test_collision.py",
