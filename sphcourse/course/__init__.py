@@ -7,6 +7,8 @@
     Comparing a run with its reference: L1 errors, oscillations, planet measures.
 :mod:`~sphcourse.course.study`
     Accuracy-against-cost sweeps with a disk cache.
+:mod:`~sphcourse.course.smooth_study`
+    Where SPH converges: the sound wave's order against N and against wall time.
 :mod:`~sphcourse.course.hard_cases`
     The stress suite: hard runs and the numbers measured on them.
 :mod:`~sphcourse.course.plotting`, :mod:`~sphcourse.course.render`

@@ -2,6 +2,9 @@
 
 :mod:`~sphcourse.exact.riemann`
     The exact solution of the 1-D Riemann problem (the Sod shock tube, Project 1).
+:mod:`~sphcourse.exact.sound_wave`
+    The linear solution of a small sound pulse in a uniform gas (the smooth-flow
+    reference of chapter 08), and the size of the second-order term it neglects.
 :mod:`~sphcourse.exact.sedov`
     The Sedov-Taylor similarity solution of a point explosion.
 :mod:`~sphcourse.exact.polytrope`

@@ -6,6 +6,9 @@ and defaults are the scene's settings (``--set name=value`` on the command line)
 :mod:`sphcourse.scenes.shock_tubes`
     Project 1: the manual's Table 1 (``sod-lab``, ``sod-lab-inviscid``) and Sod's
     classic states of Eqn. (1) (``sod``), all built by :func:`shock_tube`.
+:mod:`sphcourse.scenes.sound_wave`
+    A smooth flow with an exact solution: a small Gaussian sound pulse splitting into
+    two (``sound-wave``), the case where SPH converges at its kernel's order.
 :mod:`sphcourse.scenes.planets`
     Project 2: relaxing a Planet file, an isolated planet, two planets colliding.
 :mod:`sphcourse.scenes.initial_conditions`
@@ -43,13 +46,14 @@ from sphcourse.scenes.shock_tubes import (
     sod_lab,
     sod_lab_inviscid,
 )
+from sphcourse.scenes.sound_wave import sound_wave
 from sphcourse.solver.engine import Scene, SceneError
 from sphcourse.solver.resources import MemoryGuardError, forced
 
 __all__ = ["SCENES", "SceneEntry", "get_scene", "make_scene", "shock_tube", "sod_lab", "sod_lab_inviscid",
            "sod", "SOD_LEFT", "SOD_RIGHT", "TABLE1_LEFT", "TABLE1_RIGHT", "planet_scene", "planet_relax",
            "planet_evolve", "planet_collision", "collision_scene", "mutual_escape_speed", "shipped_planets",
-           "data_file", "MemoryGuardError"]
+           "data_file", "MemoryGuardError", "sound_wave"]
 
 
 @dataclass(frozen=True)
@@ -72,6 +76,8 @@ SCENES = {
     "sod-lab": SceneEntry(sod_lab, "Sod shock tube exactly as the manual's Table 1, viscosity on"),
     "sod-lab-inviscid": SceneEntry(sod_lab_inviscid, "Table 1 set-up with Pi = 0 (no artificial viscosity)"),
     "sod": SceneEntry(sod, "classic Sod states of Eqn. (1): rho_R = 0.125, p_R = 0.1"),
+    "sound-wave": SceneEntry(
+        sound_wave, "a small Gaussian sound pulse splitting in two: smooth flow, exact linear solution"),
     "planet-relax": SceneEntry(
         planet_relax, "relax a shipped (or given) Planet file with damping and self-gravity"),
     "planet-evolve": SceneEntry(
