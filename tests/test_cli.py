@@ -202,3 +202,13 @@ def test_old_snapshot_every_flag_still_sets_checkpoints_and_says_it_is_deprecate
     res = cli("run", "sod-lab", "--output", str(tmp_path / "both"), "--snapshot-every", "2",
               "--checkpoint-every", "3")
     assert res.returncode == 2 and "disagree" in res.stderr
+
+
+def test_figures_project1_quick_is_refused_and_writes_nothing(tmp_path):
+    """--quick shortens Project 2's runs only: for project1 it is refused (exit 2), not ignored."""
+    out = tmp_path / "figures"
+    res = cli("figures", "project1", str(out), "--quick")
+    assert res.returncode == 2, res.stderr
+    assert res.stderr.startswith("error: --quick shortens Project 2's runs only")
+    assert "leave out --quick" in res.stderr and "Traceback" not in res.stderr
+    assert not out.exists() and list(tmp_path.iterdir()) == []

@@ -162,3 +162,51 @@ def test_smoothing_length_eqn10():
     assert smoothing_length(1.0, 1.0 / 8.0, eta=1.2, dim=3) == pytest.approx(2.4)
     with pytest.raises(ValueError):
         smoothing_length(-1.0, 1.0)
+
+
+# --- lattice sums at integer eta (chapter 03, section 2) -----------------------------------
+# The density sum rho = sum_j m W(|x - x_j|, h) of a unit-density lattice of spacing dx, at a
+# particle far from its edges, with h = eta dx. In 1-D a B-spline's shifted copies form a
+# partition of unity at integer eta: the sum is exact to round-off. The 2-D kernels are radial,
+# not products of 1-D splines, and the sum is not exact. Measured (signed rho/rho_0 - 1, the
+# square lattice; direct sum and approx.density agree to 1e-11 relative):
+LATTICE_2D_ERROR = {("cubic", 1): +8.618328e-04, ("cubic", 2): -4.238713e-05,
+                    ("quintic", 1): +6.322459e-05, ("quintic", 2): -7.707703e-07}
+#: tolerance on the values above: relative, covering their 7-digit rounding
+LATTICE_RTOL = 1e-5
+#: "exact to round-off" in 1-D: the sum of about 2 kappa eta terms of order 1
+LATTICE_1D_ATOL = 1e-13
+
+
+def lattice_sum_error(name, eta, dim):
+    """rho/rho_0 - 1 at a lattice point: spacing 1, mass 1, h = eta, every offset in the support."""
+    kern = get_kernel(name)
+    n = int(np.ceil(kern.support * eta)) + 1
+    k = np.arange(-n, n + 1, dtype=float)
+    r = np.abs(k) if dim == 1 else np.hypot(*np.meshgrid(k, k)).ravel()
+    return float(np.sum(kern.W(r, float(eta), dim))) - 1.0
+
+
+@pytest.mark.parametrize("name, eta", sorted(LATTICE_2D_ERROR))
+def test_b_spline_lattice_sums_at_integer_eta(name, eta):
+    """Exact in 1-D, not in 2-D: the values chapter 03 quotes (8.6e-4 and 4.2e-5 for the cubic)."""
+    assert abs(lattice_sum_error(name, eta, 1)) < LATTICE_1D_ATOL
+    measured = lattice_sum_error(name, eta, 2)
+    assert measured == pytest.approx(LATTICE_2D_ERROR[name, eta], rel=LATTICE_RTOL)
+    # the chapter's own lattice (21 x 21 points of spacing 0.05, its central particles) and
+    # the library's density summation give the same number
+    from sphcourse.solver import approx
+
+    dx = 0.05
+    s = np.arange(21) * dx
+    X, Y = np.meshgrid(s, s, indexing="ij")
+    points = np.stack([X.ravel(), Y.ravel()], axis=1)
+    inner = np.all(np.abs(points - 0.5) < 0.1, axis=1)
+    rho = approx.density(points, dx * dx, eta * dx, name)[inner]
+    np.testing.assert_allclose(rho - 1.0, measured, rtol=1e-9)
+
+
+def test_wendland_lattice_sum_is_not_exact_even_in_1d():
+    """The partition of unity is a B-spline property: the Wendland kernel misses in 1-D too."""
+    assert lattice_sum_error("wendland_c2", 1, 1) == pytest.approx(1.5625e-02, rel=1e-4)
+    assert lattice_sum_error("wendland_c2", 2, 1) == pytest.approx(9.765625e-04, rel=1e-4)

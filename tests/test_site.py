@@ -12,6 +12,12 @@ They are skipped where Chromium or the built site is absent, unless the
 environment variable ``SPHCOURSE_REQUIRE_SITE=1`` is set (CI sets it), in which
 case those absences are failures.  ``SPHCOURSE_CHROMIUM`` names another Chromium
 binary.  Chapter 1's screenshot is saved to ``_build/screenshots/01_kernels.png``.
+
+Every chapter page must also show the figures its notebook makes: the build's executed
+notebooks (``_build/jupyter_execute/notebooks/*.ipynb``) say which images each cell
+displayed, every cell that draws a figure must have displayed one (with
+``MPLBACKEND=Agg`` and no ``%matplotlib inline`` none would, and the build would still
+succeed), and the page must carry one ``<img>`` in its cell outputs for each of them.
 """
 
 from __future__ import annotations
@@ -32,12 +38,15 @@ from html.parser import HTMLParser
 from pathlib import Path
 from urllib.parse import parse_qs, urlsplit
 
+import nbformat
 import pytest
 
 pytestmark = pytest.mark.browser
 
 ROOT = Path(__file__).resolve().parents[1]
 SITE = ROOT / "_build" / "html"
+EXECUTED = ROOT / "_build" / "jupyter_execute"
+NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 CHAPTER1 = "notebooks/01_kernels.html"
 SCREENSHOT = ROOT / "_build" / "screenshots" / "01_kernels.png"
 CHROMIUM_CANDIDATES = ("/usr/bin/chromium", "chromium", "chromium-browser")
@@ -480,6 +489,100 @@ def css_remote_refs(css: str) -> list[str]:
     return CSS_REMOTE.findall(css)
 
 
+# ------------------------------------------------------------- figures
+
+#: myst-nb's HTML rendering order: an output is shown as the first of these MIME types it has
+RENDER_PRIORITY = ("application/vnd.jupyter.widget-view+json", "application/javascript", "text/html",
+                   "image/svg+xml", "image/png", "image/jpeg", "text/markdown", "text/latex",
+                   "text/plain")
+#: the still images a page shows as <img> in a cell's output
+STILL_IMAGES = ("image/png", "image/jpeg")
+#: cells whose output the page leaves out
+REMOVED_TAGS = {"remove-cell", "remove-output"}
+#: a cell that draws a matplotlib figure of its own ...
+MAKES_FIGURE = re.compile(r"\bplt\.(?:subplots|figure|subplot_mosaic)\(")
+#: ... unless it closes it, animates it or hands it to a widget (no still image then)
+NO_STILL_FIGURE = re.compile(r"\bplt\.close\(|FuncAnimation|ArtistAnimation|\binteract(?:ive)?\(")
+
+
+def shown_mime(output) -> str | None:
+    """The MIME type the page shows for one cell output (None: a stream, an error, nothing)."""
+    data = output.get("data", {}) if output.get("output_type") in ("display_data", "execute_result") else {}
+    return next((mime for mime in RENDER_PRIORITY if mime in data), None)
+
+
+def _shown_cells(nb):
+    for index, cell in enumerate(nb.cells):
+        if cell.cell_type == "code" and not REMOVED_TAGS & set(cell.metadata.get("tags", [])):
+            yield index, cell
+
+
+def displayed_images(nb) -> dict[int, int]:
+    """Cell index -> how many still images (PNG/JPEG) the executed cell displays on the page."""
+    counts = {index: sum(shown_mime(o) in STILL_IMAGES for o in cell.get("outputs", []))
+              for index, cell in _shown_cells(nb)}
+    return {index: n for index, n in counts.items() if n}
+
+
+def figure_cells(nb) -> list[int]:
+    """Cells whose code draws a figure that the page must show (read from the code, not the outputs)."""
+    return [index for index, cell in _shown_cells(nb)
+            if MAKES_FIGURE.search(cell.source) and not NO_STILL_FIGURE.search(cell.source)]
+
+
+class OutputImageParser(HTMLParser):
+    """Counts the still images (<img> of a PNG/JPEG file or data: URI) inside cell outputs."""
+
+    RASTER = re.compile(r"(\.(png|jpe?g)([?#].*)?$)|^data:image/(png|jpeg)", re.I)
+
+    def __init__(self) -> None:
+        super().__init__(convert_charrefs=True)
+        self.divs: list[bool] = []          # for each open <div>: inside a cell output?
+        self.images: list[str] = []
+
+    def handle_starttag(self, tag, attrs):
+        a = {k: (v or "") for k, v in attrs}
+        inside = bool(self.divs and self.divs[-1])
+        if tag == "div":
+            self.divs.append(inside or "cell_output" in a.get("class", "").split())
+        elif tag == "img" and inside and self.RASTER.search(a.get("src", "")):
+            self.images.append(a["src"])
+
+    def handle_endtag(self, tag):
+        if tag == "div" and self.divs:
+            self.divs.pop()
+
+
+def page_output_images(html: str) -> list[str]:
+    """The src of every still image in the cell outputs of a built page."""
+    parser = OutputImageParser()
+    parser.feed(html)
+    parser.close()
+    return parser.images
+
+
+def figure_problems(executed: Path, page: Path) -> list[str]:
+    """What is wrong with a built page's figures, given its executed notebook (empty: nothing)."""
+    nb = nbformat.read(executed, as_version=4)
+    shown, must = displayed_images(nb), figure_cells(nb)
+    images = page_output_images(page.read_text(encoding="utf-8", errors="replace"))
+    problems = []
+    blank = [index for index in must if index not in shown]
+    if blank:
+        problems.append(f"cells {blank} draw a figure but displayed no image when the book was built "
+                        "(a non-inline matplotlib backend, e.g. MPLBACKEND=Agg without %matplotlib inline?)")
+    if must and not images:
+        problems.append(f"the page shows no image at all, but its notebook draws figures in cells {must}")
+    if len(images) != sum(shown.values()):
+        problems.append(f"the page shows {len(images)} images in its cell outputs; the executed notebook "
+                        f"displays {sum(shown.values())} (cells {sorted(shown)})")
+    absent = [src for src in images if not src.startswith("data:")
+              and not (page.parent / src.split("?")[0].split("#")[0]).is_file()]
+    if absent:
+        problems.append(f"image files missing from the site: {absent}")
+    return problems
+
+
 # ==================================================================== tests
 
 
@@ -635,3 +738,14 @@ def test_chapter1_screenshot(site, chromium, server):
             colours = image.convert("RGB").getcolors(maxcolors=1 << 20) or []
         assert len(colours) > 50, "screenshot is nearly blank"
     assert_offline(run)
+
+
+@pytest.mark.parametrize("notebook", NOTEBOOKS, ids=lambda p: p.stem)
+def test_chapter_pages_show_every_figure_their_notebook_makes(site, notebook):
+    """Each <img> of a cell output against the images the executed notebook displays, per chapter."""
+    page = site / "notebooks" / f"{notebook.stem}.html"
+    executed = EXECUTED / "notebooks" / notebook.name
+    assert page.is_file(), f"{notebook.name} has no page in the site ({page})"
+    assert executed.is_file(), f"the build left no executed copy of {notebook.name} ({executed})"
+    problems = figure_problems(executed, page)
+    assert not problems, f"{page.relative_to(site)}:\n  " + "\n  ".join(problems)
