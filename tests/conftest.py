@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import time
 from pathlib import Path
 
 import numba
@@ -30,13 +31,42 @@ os.environ.setdefault("SPHCOURSE_EXPECT_SOLUTIONS", "1")
 
 
 def pytest_collection_modifyitems(config, items):
-    """Mark the tests of :data:`NEEDS_JIT_FILES` ``needs_jit`` when the compiler is off."""
+    """Run the tests that read the built site last; mark :data:`NEEDS_JIT_FILES` ``needs_jit``.
+
+    CI builds the book while the tests run (``.ci/run``): the tests marked ``site`` go to the
+    end of the order (the same on every xdist worker), so that everything else runs beside the
+    build, and each of them waits for it (:func:`pytest_runtest_setup`).
+    """
+    items.sort(key=lambda item: item.get_closest_marker("site") is not None)   # stable
     if not numba.config.DISABLE_JIT:
         return
     mark = pytest.mark.needs_jit
     for item in items:
         if Path(str(item.fspath)).name in NEEDS_JIT_FILES:
             item.add_marker(mark)
+
+
+#: Set by ``.ci/run`` while the book builds beside the tests: the file the build writes its
+#: exit status into when it ends. A test marked ``site`` waits for it (at most
+#: ``SPHCOURSE_SITE_WAIT_S`` seconds, default 1800) and fails when the build failed.
+SITE_WAIT = os.environ.get("SPHCOURSE_SITE_WAIT")
+
+
+def pytest_runtest_setup(item):
+    """Wait for the book build that CI runs beside the tests before a test that reads the site."""
+    if SITE_WAIT is None or item.get_closest_marker("site") is None:
+        return
+    status = Path(SITE_WAIT)
+    deadline = time.monotonic() + float(os.environ.get("SPHCOURSE_SITE_WAIT_S", "1800"))
+    while not status.is_file():
+        if time.monotonic() > deadline:
+            pytest.fail(f"the book build beside the tests did not end ({status} not written)",
+                        pytrace=False)
+        time.sleep(2)
+    rc = status.read_text().strip()
+    if rc != "0":
+        pytest.fail(f"the book build failed (exit status {rc}): this test reads the built site",
+                    pytrace=False)
 
 
 @pytest.fixture

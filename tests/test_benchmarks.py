@@ -9,6 +9,7 @@ hashes, targets, load averages) to the end of ``benchmarks/results.md``.
 """
 import html
 import json
+import os
 import re
 import subprocess
 import sys
@@ -160,8 +161,12 @@ def test_results_md_is_rewritten_from_results_json_unchanged(tmp_path):
     assert not (tmp_path / "results.json").exists()                 # nothing measured, nothing else written
 
 
-@pytest.mark.skipif(not BUILT_PAGE.is_file(), reason="the book is not built (_build/html)")
+@pytest.mark.site
 def test_built_performance_page_shows_no_development_history():
+    if not BUILT_PAGE.is_file():      # checked when the test runs: CI builds the book beside the tests
+        if os.environ.get("SPHCOURSE_REQUIRE_SITE") == "1":
+            pytest.fail("the book is not built (_build/html) and SPHCOURSE_REQUIRE_SITE=1 requires it")
+        pytest.skip("the book is not built (_build/html)")
     page = BUILT_PAGE.read_text()
     article = re.search(r"<article\b.*</article>", page, re.S)    # the page's own text, no sidebar
     body = re.sub(r"<(script|style)\b.*?</\1>", " ", article.group(0) if article else page, flags=re.S)

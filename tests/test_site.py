@@ -41,7 +41,8 @@ from urllib.parse import parse_qs, urlsplit
 import nbformat
 import pytest
 
-pytestmark = pytest.mark.browser
+# reads the built site: runs last and, in CI, waits for the build beside the tests (conftest)
+pytestmark = [pytest.mark.browser, pytest.mark.site]
 
 ROOT = Path(__file__).resolve().parents[1]
 SITE = ROOT / "_build" / "html"

@@ -28,6 +28,9 @@ import nbformat
 import pytest
 import yaml
 
+#: reads the built site: runs last and, in CI, waits for the build beside the tests
+pytestmark = pytest.mark.site
+
 ROOT = Path(__file__).resolve().parents[1]
 SITE = ROOT / "_build" / "html"
 EXT = ROOT / "book" / "_ext"
