@@ -20,6 +20,7 @@ NEEDS_JIT_FILES = frozenset({
     "test_neighbours.py", "test_planet_evolution.py", "test_registries.py", "test_stress.py",
     "test_three_d.py", "test_student_effect.py", "test_whole_solver.py", "test_site.py",
     "test_student_versions.py", "test_student_versions_project2.py", "test_report_from_run.py",
+    "test_agg_build.py",
 })
 
 
