@@ -26,17 +26,26 @@ student-notebooks OUTDIR [--source DIR] [--zip FILE] [--overwrite]
     zip. Notebooks of the same names already in OUTDIR are replaced only with --overwrite.
 make-planet N OUTDIR [--method sea|lattice] [--overwrite] [--force]
     Write a Jupiter-like n = 1 polytrope of about N particles as OUTDIR/PlanetNNNN.dat.
-figures project1|project2 OUTDIR [--run DIR ...] [--no-stamp] [--overwrite] [--quick]
+figures project1|project2 OUTDIR [--run DIR ...] [--no-stamp] [--overwrite] [--quick (project2)]
     Write a project's report figures (PDF + 300 dpi PNG, provenance in their metadata
     and stamped under each), its movies (mp4 + GIF), results.md and manifest.json: from
     the course's reference runs, or with --run from the saved run folder(s) DIR (yours;
     the figures a saved run cannot give are skipped, each with a line saying which run would).
-swift-export SCENE OUTDIR [--set name=value ...] [--threads N] [--overwrite] [--force]
+swift-export SCENE OUTDIR [--set name=value ...] [--threads N] [--swift PATH] [--overwrite] [--force]
     Write a 3-D scene as SWIFT initial conditions (OUTDIR/SCENE.hdf5) and its SWIFT
-    parameter file (OUTDIR/SCENE.yml); print the configure and run command lines.
+    parameter file (OUTDIR/SCENE.yml); print the configure and run command lines. The run
+    lines call the SWIFT binary PATH (absolute; default: ``swift`` found on PATH, else a
+    placeholder to replace, with a line saying that SWIFT was not found).
 swift-check FILE [--params PARAMS.yml]
     Check a SWIFT initial-conditions file (and, given the parameter file, that it enables
-    every material in the file); exit 0 if SWIFT can read it, 1 with a list of problems.
+    every material in the file: for material 0 the only guard, SWIFT itself does not
+    check it); exit 0 if SWIFT can read it, 1 with a list of problems.
+refresh-outputs [NOTEBOOK ...] [--timeout S]
+    Execute each notebook (default: every notebook of the course's notebooks/) in its
+    folder as the tests do and write it back storing the sanitised text output and the
+    execution count of the cells tagged ``nbval-check-output`` (the ones nbval compares),
+    every other cell cleared (:mod:`sphcourse.course.refresh_outputs`); print the cells
+    stored. A notebook that fails to execute is left as it was (exit 1).
 
 Output folders
 --------------
@@ -351,8 +360,11 @@ def _report_run(plan, result, summary, folder):
     print(f"{plan.scene.name}: {result.steps} steps to t = {result.t:.4g} in {result.wall_time:.3f} s; "
           f"energy drift {result.energy_drift():.2e}")
     errs = summary.get("l1_errors")
+    where = f" over {summary['comparison_window_text']}" if summary.get("comparison_window_text") else ""
     if errs:
-        print("L1 errors: " + ", ".join(f"{k} {v:.4f}" for k, v in errs.items()))
+        print(f"L1 errors{where}: " + ", ".join(f"{k} {v:.4f}" for k, v in errs.items()))
+    elif summary.get("l1_errors_reason"):
+        print(f"L1 errors: none ({summary['l1_errors_reason']}); null in summary.json")
     if summary.get("oscillation_measure_v_reason"):
         print(f"oscillation measure: undefined ({summary['oscillation_measure_v_reason']}); null in "
               "summary.json")
@@ -457,6 +469,9 @@ def _cmd_figures(args):
     if args.quick and args.run is not None:
         raise UsageError("--quick shortens the course's reference runs; with --run the figures come from "
                          "your saved runs as they are: leave out --quick")
+    if args.quick and args.project == "project1":
+        raise UsageError("--quick shortens Project 2's runs only; Project 1's figures always come from the "
+                         "complete runs of the lab, which take seconds: leave out --quick")
     with OutputFolder(args.outdir, _figure_rules(args.outdir), overwrite=args.overwrite) as folder:
         _report_folder(folder)
         files, seconds = timed(args.project, args.outdir, stamp=args.stamp, overwrite=args.overwrite,
@@ -481,14 +496,48 @@ def _cmd_swift_check(args):
     against = f" (with {args.params})" if args.params else ""
     if not problems:
         print(f"{args.file}: OK{against}: SWIFT's planetary reader finds everything it needs")
-        return 0
-    print(f"{args.file}: {len(problems)} problem(s){against}")
-    for p in problems:
-        print(f"  {p}")
-    return 1
+    else:
+        print(f"{args.file}: {len(problems)} problem(s){against}")
+        for p in problems:
+            print(f"  {p}")
+    if args.params is None:
+        print("not checked without --params PARAMS.yml: that the run's parameter file enables every "
+              "material in the file (SWIFT does not check material 0, the ideal gas, not even a build "
+              "with --enable-debugging-checks: this check is the only guard)")
+    return 1 if problems else 0
+
+
+def _swift_binary(given):
+    """The SWIFT binary for the printed run lines, and a line saying where it came from.
+
+    ``--swift PATH`` as an absolute path (a folder is refused; a path that is not an
+    executable file here is kept, with a note: SWIFT may run on another machine), else
+    ``swift`` found on PATH, else ``None`` (the run lines then show a placeholder).
+    """
+    import shutil
+
+    from sphcourse.io.swift import SWIFT_PLACEHOLDER
+
+    if given is not None:
+        binary = Path(os.path.abspath(Path(given).expanduser()))
+        if binary.is_dir():
+            hint = f": did you mean {binary / 'swift'}?" if (binary / "swift").is_file() else ""
+            raise UsageError(f"--swift must be the SWIFT binary, not a folder: {binary}{hint}")
+        if binary.is_file() and os.access(binary, os.X_OK):
+            return binary, f"SWIFT: {binary}"
+        return binary, (f"SWIFT: {binary} (not an executable file here: fine if SWIFT is built "
+                        "there later or runs on another machine)")
+    found = shutil.which("swift")
+    if found is None:
+        return None, (f"SWIFT was not found on PATH: replace {SWIFT_PLACEHOLDER} in the run lines "
+                      "by the path of your SWIFT binary, or give --swift PATH")
+    binary = Path(os.path.abspath(found))
+    return binary, (f"SWIFT: {binary} (found on PATH; check that it is the SPH code SWIFT, not "
+                    "another program of that name, or give --swift PATH)")
 
 
 def _cmd_swift_export(args):
+    import shlex
     import warnings
 
     from sphcourse.io.output_folder import FolderRules, OutputFolder
@@ -503,6 +552,7 @@ def _cmd_swift_export(args):
 
     if args.threads < 1:
         raise UsageError(f"--threads must be a positive integer, got {args.threads}")
+    binary, where = _swift_binary(args.swift)
     scene = make_scene(args.scene, _parse_settings(args.set), force=args.force)
     if scene.particles.dim != 3:
         raise UsageError(f"SWIFT export needs a 3-D scene; {args.scene!r} is {scene.particles.dim}-D")
@@ -517,19 +567,43 @@ def _cmd_swift_export(args):
         for w in caught:
             print(f"warning: {w.message}", file=sys.stderr)
         params = out / f"{args.scene}.yml"
-        swift_parameter_file(ics, params, scene=scene, threads=args.threads, overwrite=args.overwrite)
+        swift_parameter_file(ics, params, scene=scene, threads=args.threads, swift=binary,
+                             overwrite=args.overwrite)
     problems = check_swift_file(ics.path, params=params)
     if problems:                     # the writer's own output: a bug, not the user's
         print(f"error: {ics.path} fails its own check:", file=sys.stderr)
         for p in problems:
             print(f"  {p}", file=sys.stderr)
         return 1
-    cmds = swift_commands(ics, params.name, threads=args.threads)
+    gravity = any(e.name == "self_gravity" for e in scene.effects)
+    cmds = swift_commands(ics, params.name, threads=args.threads, self_gravity=gravity, swift=binary)
+    folder = shlex.quote(os.path.abspath(out))
     print(f"wrote {ics.path} ({ics.n} particles, box {ics.box_size:.4g} m) and {params}")
+    print(where)
     print(f"build SWIFT:  {cmds['configure']} && make -j")
-    print(f"run (1 node): cd {out} && {cmds['run']}")
-    print(f"run (MPI):    cd {out} && {cmds['run_mpi']}")
+    print(f"run (1 node): cd {folder} && {cmds['run']}")
+    print(f"run (MPI):    cd {folder} && {cmds['run_mpi']}")
     return 0
+
+
+def _cmd_refresh_outputs(args):
+    from sphcourse.course.refresh_outputs import notebook_paths, refresh_notebooks
+
+    if not args.timeout > 0:
+        raise UsageError(f"--timeout must be a positive number of seconds, got {args.timeout}")
+    failures = refresh_notebooks(notebook_paths(args.notebooks), timeout=args.timeout)
+    return 1 if failures else 0
+
+
+def _add_refresh_parser(sub):
+    """The ``refresh-outputs`` sub-command's arguments."""
+    p = sub.add_parser("refresh-outputs",
+                       help="execute notebooks and store the output of their nbval-check-output cells only")
+    p.add_argument("notebooks", nargs="*", type=Path, metavar="NOTEBOOK",
+                   help="notebooks to refresh (default: every notebook of the course's notebooks/)")
+    p.add_argument("--timeout", type=float, default=300.0, metavar="S",
+                   help="seconds a cell may run (default 300, as the book build)")
+    p.set_defaults(func=_cmd_refresh_outputs)
 
 
 def _add_run_parser(sub):
@@ -591,7 +665,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true",
                    help="replace this set's files in a folder that already holds files")
     p.add_argument("--quick", action="store_true",
-                   help="project2: shortened runs, a preview of the layout (not for a report)")
+                   help="project2 only: shortened runs, a preview of the layout (not for a report); "
+                        "refused for project1, whose runs are short already")
     p.add_argument("--run", action="append", type=Path, metavar="DIR", default=None,
                    help="draw the figures from your saved run folder DIR (from `run --output DIR` or "
                         "save_run; repeatable; a folder of run folders counts as each) instead of the "
@@ -607,6 +682,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a scene parameter (repeatable)")
     p.add_argument("--threads", type=int, default=16,
                    help="threads per node in the printed run commands (default 16)")
+    p.add_argument("--swift", metavar="PATH", default=None,
+                   help="the SWIFT binary the printed run commands call (default: swift found on "
+                        "PATH; printed as an absolute path)")
     p.add_argument("--overwrite", action="store_true", help="replace files in a folder that holds files")
     p.set_defaults(func=_cmd_swift_export)
     p = sub.add_parser("swift-check", help="check a SWIFT initial-conditions file (exit 1 on problems)")
@@ -614,6 +692,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--params", type=Path, default=None, metavar="PARAMS.yml",
                    help="the SWIFT parameter file of the run: also check the materials it enables")
     p.set_defaults(func=_cmd_swift_check)
+    _add_refresh_parser(sub)
     return parser
 
 

@@ -52,18 +52,31 @@ def _particles():
 
 def _state(cls, leave_out=None):
     """A state with only the fields ``cls`` declares: its needs filled, its outputs allocated
-    as the engine allocates them (accumulated fields zero; provided ones NaN here, so that
-    a field compute does not write shows)."""
+    as the engine allocates them (provided ones NaN here, so that a field compute does not
+    write shows). The accumulated fields hold what earlier effects of a scene might have
+    added (the engine zeroes them before the first effect, but an effect later in the list
+    finds its predecessors' sums there), so that an effect that adds nothing, or that works
+    only on what is already there (``fixed_walls``), shows too."""
     values = _particles()
     n = values["x"].shape[0]
+    rng = np.random.default_rng(18)
     state = {f: values[f].copy() for f in cls.needs}
     for f in cls.provides + cls.accumulates:
         if f in state:
             continue
         shape = (n, DIM) if FIELDS[f][0] == "vector" else (n,)
-        state[f] = np.zeros(shape) if f in cls.accumulates else np.full(shape, np.nan)
+        state[f] = rng.normal(0.0, 1.0, shape) if f in cls.accumulates else np.full(shape, np.nan)
     state.pop(leave_out, None)
     return state
+
+
+#: parameters for the effects whose defaults leave every field as it is (no wall particles)
+CONTRACT_PARAMS = {"fixed_walls": {"first": 5, "last": 7}}
+
+
+def _make(name):
+    """The effect ``name`` with its defaults, or with :data:`CONTRACT_PARAMS` where they do nothing."""
+    return effect_class(name)(**CONTRACT_PARAMS.get(name, {}))
 
 
 def _engine_supplies(cls):
@@ -101,7 +114,7 @@ def test_compute_runs_on_its_declared_fields_and_writes_only_its_outputs(name):
     before = {k: v.copy() for k, v in state.items()}
     nbrs, ctx = _engine_supplies(cls)
     try:
-        cls().compute(state, nbrs, ctx)
+        _make(name).compute(state, nbrs, ctx)
     except KeyError as missing:
         pytest.fail(f"{name} reads field {missing} which it does not declare")
     declared = set(cls.needs + cls.provides + cls.accumulates)
@@ -113,7 +126,7 @@ def test_compute_runs_on_its_declared_fields_and_writes_only_its_outputs(name):
         assert np.all(np.isfinite(state[f])), f"{name} did not write all of {f!r}"
     for f in cls.accumulates:
         assert np.all(np.isfinite(state[f])), f"{name} wrote NaN or inf into {f!r}"
-        assert np.any(state[f] != 0.0), f"{name} added nothing into {f!r}"
+        assert np.any(state[f] != before[f]), f"{name} added nothing into {f!r}"
 
 
 @pytest.mark.parametrize("name, need", NEEDS, ids=[f"{n}-{f}" for n, f in NEEDS])
@@ -122,7 +135,7 @@ def test_compute_fails_loudly_without_a_declared_need(name, need):
     cls = effect_class(name)
     nbrs, ctx = _engine_supplies(cls)
     with pytest.raises(KeyError, match=repr(need)):
-        cls().compute(_state(cls, leave_out=need), nbrs, ctx)
+        _make(name).compute(_state(cls, leave_out=need), nbrs, ctx)
 
 
 def test_providers_is_derived_from_the_declarations():

@@ -527,8 +527,8 @@ def test_a_run_whose_exact_solution_goes_flat_exits_0_with_its_data_and_a_null_m
     assert s["t_final"] == pytest.approx(1.5) and s["analysis_errors"] == {}
     assert s["oscillation_measure_v"] is None
     why = s["oscillation_measure_v_reason"]
-    assert "the exact v is flat in the window [-0.4, 0.4] at t = 1.5" in why and "undefined" in why
-    assert set(s["l1_errors"]) == {"rho", "v", "p", "e"}
+    assert "no part of the tube is left where the exact solution holds at t = 1.5 s" in why
+    assert s["l1_errors"] is None and s["l1_errors_reason"] == why and s["comparison_window"] is None
     assert float(final_state(out)["t"]) == pytest.approx(1.5)
     assert "oscillation measure: undefined" in res.stdout
     assert sorted(p.name for p in out.iterdir()) == ["final.npz", "history.csv", "profiles.png",

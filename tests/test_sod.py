@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from sphcourse.course.analysis import l1_errors, oscillation_measure
+from sphcourse.course.analysis import l1_errors, oscillation_measure, valid_window
 from sphcourse.scenes import make_scene
 from sphcourse.solver import naive
 from sphcourse.solver.effects.density import density_sum
@@ -35,9 +35,12 @@ def test_table1_setup_exactly():
 
 
 def test_viscous_run_matches_exact_solution(lab_runs):
-    """|x| < 0.4, t = 0.2: L1(rho) <= 0.02 (measured 0.0158), and v, p, e within 0.03."""
+    """t = 0.2, where the exact solution holds (-0.318 < x < 0.354 m: the free ends' rarefactions
+    3 h clear): L1(rho) <= 0.02 (measured 0.0112; 0.0158 in |x| < 0.4, which held the left
+    end's rarefaction), and v, p, e within 0.03 (measured 0.0177, 0.0120, 0.0239)."""
     res = lab_runs["viscous"]
     assert res.t == pytest.approx(0.2)
+    assert valid_window(res) == pytest.approx((-0.31836, 0.35448), abs=1e-5)
     err = l1_errors(res)
     assert err["rho"] <= 0.02
     assert err["v"] <= 0.03 and err["p"] <= 0.03 and err["e"] <= 0.03
@@ -46,7 +49,7 @@ def test_viscous_run_matches_exact_solution(lab_runs):
 def test_inviscid_run_oscillates_more(lab_runs):
     om_v = oscillation_measure(lab_runs["viscous"])
     om_i = oscillation_measure(lab_runs["inviscid"])
-    assert om_v < 0.5              # measured 0.20
+    assert om_v < 0.5              # measured 0.047 (0.20 in |x| < 0.4)
     assert om_i > 10 * om_v        # the inviscid run oscillates many times more than the viscous one
     assert l1_errors(lab_runs["inviscid"])["v"] > 2 * l1_errors(lab_runs["viscous"])["v"]
 
@@ -54,7 +57,10 @@ def test_inviscid_run_oscillates_more(lab_runs):
 def test_classic_sod_matches_its_own_exact_solution():
     res = run(make_scene("sod"))
     err = l1_errors(res)
-    assert err["rho"] <= 0.025          # measured 0.0198
+    # measured 0.0137 over -0.305 < x < 0.330 m, where the exact solution holds: the classic
+    # shock (at 0.350) and the right end's rarefaction (head at 0.388) are 2 h apart by t = 0.2,
+    # so the window stops short of the shock; 0.0198 in |x| < 0.4
+    assert err["rho"] <= 0.025
     # and is clearly not the Table 1 problem
     table1 = make_scene("sod-lab").exact(np.array([0.2]), 0.2)
     sod = res.scene.exact(np.array([0.2]), 0.2)

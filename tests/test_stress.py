@@ -28,39 +28,46 @@ PHYSICAL_BOUNDS = {"nonfinite_values": 0.0, "nonpositive_density": 0.0, "negativ
 #: Upper bound of each measured quantity, per case, for the default parameters of the
 #: case's function (the value measured when the bound was set is given in the comment).
 BOUNDS = {
+    # the tubes' L1 errors are over the window where the exact solution holds at the end
+    # (analysis.valid_window: between the free ends' rarefaction heads, 3 h clear of each),
+    # and every wave of the exact solution lies inside it (waves_outside_window)
     "strong-shock": {
-        "L1_rho": 0.05,                     # measured 0.0291
-        "L1_v": 0.06,                       # measured 0.0382
-        "L1_p": 0.03,                       # measured 0.0183
-        "L1_e": 0.01,                       # measured 0.0050
-        "energy_drift": 2e-6,               # measured 8.4e-7
-        "momentum_change": 1e-13,           # measured 2.6e-16
+        "L1_rho": 0.04,                     # measured 0.0229 (0.0291 in |x| < 0.4, x_min = -0.9)
+        "L1_v": 0.05,                       # measured 0.0314 (0.0382)
+        "L1_p": 0.025,                      # measured 0.0138 (0.0183)
+        "L1_e": 0.008,                      # measured 0.0041 (0.0050)
+        "energy_drift": 2e-6,               # measured 7.5e-7
+        "momentum_change": 1e-13,           # measured 1.1e-16
+        "waves_outside_window": 0.0,        # measured 0 (the fan's head was outside |x| < 0.4)
     },
     "double-rarefaction": {
-        "L1_rho": 0.07,                     # measured 0.0426
-        "L1_v": 0.06,                       # measured 0.0370
-        "L1_p": 0.06,                       # measured 0.0381
-        "L1_e": 0.07,                       # measured 0.0446
-        "mass_in_window_error": 0.02,       # measured 0.0116
+        "L1_rho": 0.02,                     # measured 0.0116 (0.0426 in |x| < 0.4: the window now
+        "L1_v": 0.015,                      # measured 0.0078 (0.0370)   also holds the undisturbed
+        "L1_p": 0.02,                       # measured 0.0110 (0.0381)   gas out to |x| = 0.78,
+        "L1_e": 0.015,                      # measured 0.0094 (0.0446)   where SPH is right)
+        "mass_in_window_error": 0.002,      # measured 0.00091 (0.0116)
         "energy_drift": 2e-6,               # measured 8.2e-7
-        "momentum_change": 1e-13,           # measured 1.9e-16
+        "momentum_change": 1e-13,           # measured 9.8e-17
+        "waves_outside_window": 0.0,        # measured 0
     },
     "colliding-shocks": {
-        "L1_rho": 0.012,                    # measured 0.0073
-        "L1_v": 0.01,                       # measured 0.0058
-        "L1_p": 0.015,                      # measured 0.0098
-        "L1_e": 0.01,                       # measured 0.0056
+        "L1_rho": 0.012,                    # measured 0.0066 (0.0073 in -0.2 < x < 0.6)
+        "L1_v": 0.01,                       # measured 0.0052 (0.0058)
+        "L1_p": 0.015,                      # measured 0.0088 (0.0098)
+        "L1_e": 0.01,                       # measured 0.0050 (0.0056)
         "energy_drift": 1.2e-4,             # measured 6.5e-5
-        "momentum_change": 1e-13,           # measured 3.0e-16
+        "momentum_change": 1e-13,           # measured 2.0e-16
+        "waves_outside_window": 0.0,        # measured 0
     },
     "density-contrast": {
-        "L1_rho": 0.008,                    # measured 0.0048
-        "L1_v": 0.006,                      # measured 0.0033
-        "L1_p": 0.01,                       # measured 0.0063
-        "L1_e": 0.003,                      # measured 0.0015
+        "L1_rho": 0.008,                    # measured 0.0044 (0.0048 in -0.35 < x < 0.75)
+        "L1_v": 0.005,                      # measured 0.0023 (0.0033)
+        "L1_p": 0.01,                       # measured 0.0053 (0.0063)
+        "L1_e": 0.002,                      # measured 0.00097 (0.0015)
         "front_position_error": 0.06,       # measured 0.033
         "energy_drift": 7e-6,               # measured 3.6e-6
-        "momentum_change": 1e-13,           # measured 2.9e-17
+        "momentum_change": 1e-13,           # measured 2.7e-17
+        "waves_outside_window": 0.0,        # measured 0
     },
     "sedov-blast": {
         "radius_error": 0.12,               # measured 0.071 (0.072 with 20^3 particles)
@@ -180,6 +187,14 @@ def test_riemann_case_matches_exact_solution(case):
     spec = hard_cases.RIEMANN_CASES[case]
     assert res.t == pytest.approx(spec.t_end, abs=1e-12)
     assert_sane(res)
+    # the errors are measured where the exact solution holds: between the free ends'
+    # rarefaction heads at the end state's u +- c, 3 h clear of each
+    lo, hi = res.extra["window"]
+    left, right, gamma = spec.left, spec.right, 1.4
+    c_l, c_r = math.sqrt(gamma * left[2] / left[0]), math.sqrt(gamma * right[2] / right[0])
+    assert lo > spec.x_min + (left[1] + c_l) * res.t
+    assert hi < spec.x_max + (right[1] - c_r) * res.t
+    assert all(lo < x < hi for x in res.extra["waves"].values())
     if case == "strong-shock":
         # Toro test 3: the shocked shell (exact rho = 5.999) lies between the contact
         # (at 19.597 t) and the shock (at 23.518 t), to within three initial particle

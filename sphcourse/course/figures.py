@@ -67,7 +67,8 @@ if TYPE_CHECKING:
     from sphcourse.solver.engine import RunResult
 
 __all__ = ["FIGURE_SETS", "FigureSet", "Written", "project1", "project2", "make_figures",
-           "git_revision", "provenance_of", "project2_runs", "project2_cached", "PNG_DPI"]
+           "git_revision", "provenance_of", "project2_runs", "project2_cached", "PNG_DPI", "comparison_row",
+           "comparison_cells", "oscillation_title", "WINDOW_SENTENCE"]
 
 #: resolution of the PNG files
 PNG_DPI = 300
@@ -470,16 +471,25 @@ def figure_oscillation_history(w: _Writer, runs: _SodRuns) -> None:
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     for name, res in (("$\\Pi_{ij} = 0$", runs.inviscid), ("Monaghan viscosity", runs.viscous)):
         snaps = res.snapshots[1:]
-        ax.plot([s["t"] for s in snaps], [oscillation_measure(res, snapshot=s) for s in snaps], "o-",
-                ms=3, label=name)
+        om = [oscillation_measure(res, snapshot=s) for s in snaps]
+        ax.plot([s["t"] for s in snaps], [np.nan if v is None else v for v in om], "o-", ms=3, label=name)
     ax.set(xlabel="time $t$ (s)", ylabel="oscillation measure OM (dimensionless)",
-           title="spurious variation of the velocity profile, |x| < 0.4 m")
+           title=oscillation_title(runs.viscous))
     ax.legend()
     ax.grid(alpha=0.3)
     fig.tight_layout()
     w.figure(fig, "oscillation_history", "Oscillation measure OM (excess total variation of the "
-             "velocity over the exact solution's) against time, with and without viscosity.",
-             [runs.infos["inviscid"], runs.infos["viscous"]])
+             "velocity over the exact solution's) against time, with and without viscosity, at each "
+             "time over the window where the exact solution then holds (it shrinks as the free ends' "
+             "rarefactions come in).", [runs.infos["inviscid"], runs.infos["viscous"]])
+
+
+def oscillation_title(res) -> str:
+    """The title of an OM-against-time plot: where OM is taken, with the window at the run's end."""
+    from sphcourse.course.analysis import window_label
+
+    return ("spurious variation of the velocity, where the exact solution holds\n"
+            f"(at the end: {window_label(res)})")
 
 
 #: the (alpha_Pi, beta_Pi) settings of the viscosity_settings figure; (0, 0) is the inviscid run
@@ -646,31 +656,64 @@ def animate_shock_tubes(labelled: list, title: str, n_frames: int = 14):
     return FuncAnimation(fig, frame, frames=_frame_picks(len(first.snapshots), n_frames), blit=False)
 
 
+def comparison_row(res) -> dict:
+    """The L1 errors, the oscillation measure and the window they are taken over, for a table row.
+
+    ``L1_rho`` ... ``L1_e`` and ``OM`` (None where undefined), ``window`` (the (lo, hi) of
+    :func:`sphcourse.course.analysis.valid_window`, None where no part of the tube is left)
+    and ``window_text`` (it in words, or why there is none).
+    """
+    from sphcourse.course.analysis import l1_errors, oscillation_measure, valid_window_details
+
+    where = valid_window_details(res)
+    err = l1_errors(res) or {}
+    return {**{f"L1_{k}": err.get(k) for k in ("rho", "v", "p", "e")}, "OM": oscillation_measure(res),
+            "window": list(where["window"]) if where["window"] is not None else None,
+            "window_text": where["text"]}
+
+
+def _cell(value, spec):
+    return "n/a" if value is None else format(value, spec)
+
+
+def comparison_cells(row: dict) -> str:
+    """The L1, OM and window cells of a results-table row (``| 0.0118 | ... | -0.318 < x < 0.354 |``)."""
+    win = row["window"]
+    span = "none" if win is None else f"{win[0]:.3g} < x < {win[1]:.3g}"
+    return (" | ".join(_cell(row[f"L1_{k}"], ".4f") for k in ("rho", "v", "p", "e"))
+            + f" | {_cell(row['OM'], '.2f')} | {span}")
+
+
+#: the caption's sentence on where the errors of a results table are taken
+WINDOW_SENTENCE = ("Each run's errors are taken over the window where its exact solution holds at its "
+                   "end time (the last column: the tube less what its free ends' rarefactions have "
+                   "reached, 3 h clear of their heads; between wall particles, the whole tube less 3 h "
+                   "at each wall).")
+
+
 def table_project1_results(w: _Writer, runs: _SodRuns) -> list[dict]:
     """``results.md``: L1 errors, oscillation measure and energy drift of the three runs.
+
+    Each over the window where its exact solution holds (:func:`comparison_row`).
 
     Returns
     -------
     list of dict
         One row per run (the ``runs`` entry of the manifest's results).
     """
-    from sphcourse.course.analysis import l1_errors, oscillation_measure
-
     rows = []
     for label, res in (("sod-lab (viscosity on)", runs.viscous),
                        ("sod-lab-inviscid (Pi = 0)", runs.inviscid),
                        ("sod (classic states, Eqn. 1)", runs.classic)):
-        err = l1_errors(res)
-        rows.append({"run": label, **{f"L1_{k}": err[k] for k in ("rho", "v", "p", "e")},
-                     "OM": oscillation_measure(res), "energy_drift": res.energy_drift(),
+        rows.append({"run": label, **comparison_row(res), "energy_drift": res.energy_drift(),
                      "steps": res.steps, "t": res.t})
-    text = ["| run | L1(ρ) (kg m⁻¹) | L1(v) (m s⁻¹) | L1(p) (Pa) | L1(e) (J kg⁻¹) | OM | energy drift |",
-            "|---|---|---|---|---|---|---|"]
+    text = [WINDOW_SENTENCE, "",
+            "| run | L1(ρ) (kg m⁻¹) | L1(v) (m s⁻¹) | L1(p) (Pa) | L1(e) (J kg⁻¹) | OM | window (m) "
+            "| energy drift |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        text.append(f"| {r['run']} | {r['L1_rho']:.4f} | {r['L1_v']:.4f} | {r['L1_p']:.4f} | "
-                    f"{r['L1_e']:.4f} | {r['OM']:.2f} | {r['energy_drift']:.1e} |")
-    w.table("results", "L1 errors against the exact solution (|x| < 0.4 m, t = 0.2 s), oscillation "
-            "measure and relative energy drift of the reference runs.", "\n".join(text) + "\n",
+        text.append(f"| {r['run']} | {comparison_cells(r)} | {r['energy_drift']:.1e} |")
+    w.table("results", "L1 errors against the exact solution at t = 0.2 s, oscillation measure and "
+            f"relative energy drift of the reference runs. {WINDOW_SENTENCE}", "\n".join(text) + "\n",
             [runs.infos["viscous"], runs.infos["inviscid"], runs.infos["classic"]])
     return rows
 

@@ -182,7 +182,13 @@ def pressure_effects(energy_form: str = "symmetric") -> list[tuple[str, dict]]:
 # --- 1-D Riemann problems -------------------------------------------------------------------
 @dataclass(frozen=True)
 class RiemannSpec:
-    """A shock tube beyond Sod: states, tube, resolution and comparison window."""
+    """A shock tube beyond Sod: states, tube, resolution.
+
+    Its errors are measured where the exact solution holds at ``t_end``
+    (:func:`sphcourse.course.analysis.valid_window`: between the free ends' rarefaction
+    heads, 3 h clear of each); the tube is long enough that every wave of the exact
+    solution lies inside that window (``waves_outside_window`` counts those that do not).
+    """
 
     left: tuple
     right: tuple
@@ -190,48 +196,83 @@ class RiemannSpec:
     x_min: float
     x_max: float
     n_left: int
-    window: tuple
     variable_h: bool
     description: str
 
 
 RIEMANN_CASES = {
-    # Toro (2009) test 3: p_L/p_R = 1e5. The shock runs at 23.5, the contact at 19.6;
-    # the left end of the tube (a free surface) is far enough away not to reach |x| < 0.4.
+    # Toro (2009) test 3: p_L/p_R = 1e5. The shock runs at 23.5, the contact at 19.6, the
+    # fan's head at -37.4: by t = 0.012 it is at -0.449, and the free left end's rarefaction
+    # (at c_L = 37.4 from x_min) has come 0.449 in: x_min = -1.0 keeps them 0.1 apart.
     "strong-shock": RiemannSpec(
-        left=(1.0, 0.0, 1000.0), right=(1.0, 0.0, 0.01), t_end=0.012, x_min=-0.9, x_max=0.5,
-        n_left=450, window=(-0.4, 0.4), variable_h=True,
+        left=(1.0, 0.0, 1000.0), right=(1.0, 0.0, 0.01), t_end=0.012, x_min=-1.0, x_max=0.5,
+        n_left=500, variable_h=True,
         description="Toro test 3: pressure ratio 1e5 (left 1000, right 0.01), t = 0.012"),
     # Toro test 2 (the "123 problem"): two rarefactions leave p* = 0.0019, rho* = 0.022 in the
     # middle; SPH's density cannot fall below the self-contribution m W(0, h) ~ 0.26 there.
     "double-rarefaction": RiemannSpec(
         left=(1.0, -2.0, 0.4), right=(1.0, 2.0, 0.4), t_end=0.15, x_min=-0.6, x_max=0.6,
-        n_left=320, window=(-0.4, 0.4), variable_h=True,
+        n_left=320, variable_h=True,
         description="Toro test 2: two rarefactions (u = -2 | +2), a near vacuum in the middle, t = 0.15"),
-    # Toro test 5: the two strong shocks of tests 3 and 4 colliding; the whole gas moves right.
+    # Toro test 5: the two strong shocks of tests 3 and 4 colliding; the whole gas moves right,
+    # and the free left end's rarefaction with it (at u_L + c_L = 30).
     "colliding-shocks": RiemannSpec(
         left=(5.99924, 19.5975, 460.894), right=(5.99242, -6.19633, 46.0950), t_end=0.035,
-        x_min=-1.4, x_max=1.0, n_left=560, window=(-0.2, 0.6), variable_h=False,
+        x_min=-1.4, x_max=1.0, n_left=560, variable_h=False,
         description="Toro test 5: two strong shocks colliding (u = 19.6 | -6.2), t = 0.035"),
     # A density jump of 1e4 at equal temperature: with equal-mass particles the light gas has
     # 1e4 times the spacing (10 particles in 200 m), so it is nearly a vacuum to the heavy gas,
     # whose rarefaction and front are compared with the exact solution.
     "density-contrast": RiemannSpec(
         left=(1.0, 0.0, 1.0), right=(1e-4, 0.0, 1e-4), t_end=0.2, x_min=-0.8, x_max=200.0,
-        n_left=400, window=(-0.35, 0.75), variable_h=True,
+        n_left=400, variable_h=True,
         description="density ratio 1e4 (and pressure ratio 1e4), equal-mass particles, t = 0.2"),
 }
+
+
+def _field_scales(spec, scene, t, window, gamma):
+    """The largest |q| of the exact solution in the window (sampled across the waves too) and the waves.
+
+    Returns the scales of rho, v, p, e and the waves' positions at ``t`` (name -> x).
+    """
+    from sphcourse.exact.riemann import wave_speeds
+
+    waves = {k: s * t for k, s in wave_speeds(spec.left, spec.right, gamma).items()}
+    lo, hi = window
+    inner = np.clip(np.linspace(min(waves.values()), max(waves.values()), 4001), lo, hi)
+    ex = scene.exact(np.concatenate([np.linspace(lo, hi, 4001), inner]), t)
+    return ({"rho": np.max(np.abs(ex.rho)), "v": np.max(np.abs(ex.u)), "p": np.max(np.abs(ex.p)),
+             "e": np.max(np.abs(ex.e))}, waves)
+
+
+def _case_measures(name, spec, scene, res, window, gamma):
+    """The measures one case adds: the double rarefaction's mass in the window, the contrast's front."""
+    x = res.state["x"][:, 0]
+    if name == "double-rarefaction":
+        lo, hi = window
+        inside = (x >= lo) & (x <= hi)
+        xs = np.linspace(lo, hi, 8001)
+        exact_mass = float(np.trapezoid(scene.exact(xs, res.t).rho, xs))
+        return {"mass_in_window_error": abs(float(np.sum(res.state["m"][inside])) / exact_mass - 1)}
+    if name == "density-contrast":
+        from sphcourse.exact.riemann import star_state
+
+        heavy_front = float(np.max(x[: scene.meta["n_left"]]))
+        u_star = star_state(spec.left, spec.right, gamma).u_star
+        return {"front_position_error": abs(heavy_front - u_star * res.t) / (u_star * res.t)}
+    return {}
 
 
 def riemann_case(name: str, n_left: int | None = None, cfl: float = 0.3, gamma: float = 1.4,
                  alpha: float = 1.0, beta: float = 1.0) -> StressResult:
     r"""Run one of :data:`RIEMANN_CASES` with SPH and compare it with the exact solution.
 
-    Equal-mass particles (:func:`sphcourse.scenes.shock_tube`), Monaghan viscosity
+    Equal-mass particles (:func:`sphcourse.scenes.shock_tube`, free ends), Monaghan viscosity
     (Eqns. 3–7), the adiabatic sound speed, adaptive CFL steps; variable h (Eqn. 10 per
     particle) where the spec says so. The errors are the L1 norms of
-    :func:`sphcourse.course.analysis.l1_errors` over the spec's window, divided by the largest
-    value of :math:`|q|` of the exact solution in that window (so 0.01 is 1 % of the
+    :func:`sphcourse.course.analysis.l1_errors` over the window where the exact solution
+    holds at the end (:func:`~sphcourse.course.analysis.valid_window`), divided by the
+    largest value of :math:`|q|` of the exact solution in that window (so 0.01 is 1 % of the
     field's scale).
 
     Parameters
@@ -249,11 +290,14 @@ def riemann_case(name: str, n_left: int | None = None, cfl: float = 0.3, gamma: 
     -------
     StressResult
         ``measured``: ``L1_rho``, ``L1_v``, ``L1_p``, ``L1_e`` (relative), ``energy_drift``
-        (relative), ``momentum_change`` (relative to M max|u|); the double rarefaction adds
-        ``mass_in_window_error`` (SPH mass against the exact mass in the window), the density
-        contrast ``front_position_error`` (heavy gas front against the exact contact,
-        relative to its distance travelled). ``extra``: ``window``, ``scale``, ``l1_absolute``.
+        (relative), ``momentum_change`` (relative to M max|u|), ``waves_outside_window`` (the
+        exact solution's waves outside the window: 0 for a fair comparison); the double
+        rarefaction adds ``mass_in_window_error`` (SPH mass against the exact mass in the
+        window), the density contrast ``front_position_error`` (heavy gas front against the
+        exact contact, relative to its distance travelled). ``extra``: ``window``,
+        ``window_text``, ``waves``, ``scale``, ``l1_absolute``.
     """
+    from sphcourse.course.analysis import valid_window_details
     from sphcourse.scenes import shock_tube
 
     try:
@@ -266,35 +310,26 @@ def riemann_case(name: str, n_left: int | None = None, cfl: float = 0.3, gamma: 
                        t_end=spec.t_end, variable_h=spec.variable_h, name=name,
                        description=spec.description)
     res = run(scene)
-    err = l1_errors(res, window=spec.window)
-    xs = np.linspace(*spec.window, 4001)
-    ex = scene.exact(xs, res.t)
-    scale = {"rho": np.max(np.abs(ex.rho)), "v": np.max(np.abs(ex.u)), "p": np.max(np.abs(ex.p)),
-             "e": np.max(np.abs(ex.e))}
+    where = valid_window_details(res)
+    if where["window"] is None:
+        raise SceneError(f"case {name!r}: {where['reason']}")
+    window = where["window"]
+    err = l1_errors(res)
+    scale, waves = _field_scales(spec, scene, res.t, window, gamma)
     measured = {f"L1_{k}": float(err[k] / scale[k]) for k in ("rho", "v", "p", "e")}
     measured["energy_drift"] = abs(res.energy_drift())
     m_tot = float(np.sum(scene.particles.fields["m"]))
-    u_max = max(abs(spec.left[1]), abs(spec.right[1]), float(np.max(np.abs(ex.u))), 1e-300)
+    u_max = max(abs(spec.left[1]), abs(spec.right[1]), float(scale["v"]), 1e-300)
     measured["momentum_change"] = _momentum_change(res.history, m_tot * u_max)
-    x = res.state["x"][:, 0]
-    if name == "double-rarefaction":
-        lo, hi = spec.window
-        inside = (x >= lo) & (x <= hi)
-        exact_mass = float(np.trapezoid(ex.rho, xs))
-        measured["mass_in_window_error"] = abs(float(np.sum(res.state["m"][inside])) / exact_mass - 1)
-    if name == "density-contrast":
-        from sphcourse.exact.riemann import star_state
-
-        heavy_front = float(np.max(x[: scene.meta["n_left"]]))
-        u_star = star_state(spec.left, spec.right, gamma).u_star
-        measured["front_position_error"] = abs(heavy_front - u_star * res.t) / (u_star * res.t)
+    measured["waves_outside_window"] = float(sum(not window[0] < x < window[1] for x in waves.values()))
+    measured.update(_case_measures(name, spec, scene, res, window, gamma))
     state = _final_state(res.state)
     measured.update(_physical_checks(state))
     return StressResult(
         case=name, description=spec.description, t=res.t, steps=res.steps, wall_time=res.wall_time,
         state=state, history=res.history, measured=measured,
-        extra={"window": spec.window, "scale": {k: float(v) for k, v in scale.items()},
-               "l1_absolute": err},
+        extra={"window": window, "window_text": where["text"], "waves": waves,
+               "scale": {k: float(v) for k, v in scale.items()}, "l1_absolute": err},
         meta={"left": spec.left, "right": spec.right, "gamma": gamma, "n_left": n,
               "n": scene.particles.n, "x_min": spec.x_min, "x_max": spec.x_max,
               "variable_h": spec.variable_h, "cfl": cfl})
@@ -791,7 +826,9 @@ def cached(case: str, cache: bool = True, **params: Any) -> StressResult:
 def plot_riemann(result: StressResult, axes=None, title: str | None = None):
     """Density, velocity, pressure and internal energy of a :func:`riemann_case` against the exact solution.
 
-    The comparison window is shaded. Returns the 2 x 2 array of axes.
+    The comparison window (where the exact solution holds) is shaded; the view spans the
+    waves and a quarter of their spread either side, within the window and a margin.
+    Returns the 2 x 2 array of axes.
     """
     import matplotlib.pyplot as plt
 
@@ -803,8 +840,11 @@ def plot_riemann(result: StressResult, axes=None, title: str | None = None):
     x = st["x"][:, 0]
     order = np.argsort(x, kind="stable")
     lo, hi = result.extra["window"]
-    pad = 0.25 * (hi - lo)
-    xs = np.linspace(lo - pad, hi + pad, 3000)
+    waves = list(result.extra.get("waves", {}).values()) or [lo, hi]
+    span = max(max(waves) - min(waves), 1e-3 * (hi - lo))
+    pad = 0.25 * span
+    v_lo, v_hi = max(lo, min(waves) - pad) - 0.1 * pad, min(hi, max(waves) + pad) + 0.1 * pad
+    xs = np.linspace(v_lo, v_hi, 3000)
     ex = riemann_exact(result, xs)
     fields = {"rho": st["rho"], "v": st["v"][:, 0], "p": st["p"], "e": st["e"]}
     exact = {"rho": ex.rho, "v": ex.u, "p": ex.p, "e": ex.e}
@@ -813,13 +853,14 @@ def plot_riemann(result: StressResult, axes=None, title: str | None = None):
         ax.plot(x[order], fields[key][order], ".", ms=2.5, label="SPH particles")
         ax.plot(xs, exact[key], "k-", lw=1.0, label="exact (Toro's solver)")
         ax.set_ylabel(LABELS[key])
-        ax.set_xlim(lo - pad, hi + pad)
-        ax.text(0.02, 0.93, f"L1 = {result.measured['L1_' + key]:.3g}",
+        ax.set_xlim(v_lo, v_hi)
+        ax.text(0.02, 0.93, f"L1 = {result.measured['L1_' + key]:.3g} (relative, shaded window)",
                 transform=ax.transAxes, fontsize=8, va="top")
     for ax in np.ravel(axes)[2:]:
         ax.set_xlabel(r"position $x$ (m)")
     np.ravel(axes)[0].legend(fontsize=8, loc="upper right")
-    np.ravel(axes)[0].figure.suptitle(title or result.description, fontsize=10)
+    where = result.extra.get("window_text") or f"{lo:.3g} < x < {hi:.3g} m"
+    np.ravel(axes)[0].figure.suptitle(f"{title or result.description}\nL1 over {where}", fontsize=10)
     np.ravel(axes)[0].figure.tight_layout()
     return axes
 

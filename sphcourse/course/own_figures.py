@@ -40,6 +40,7 @@ from sphcourse.course.figures import (
     _COLLISION_VIEW,
     _PLANET_VIEW,
     _WIDE_VIEW,
+    WINDOW_SENTENCE,
     _collision_frames,
     _momentum_scale,
     _plot_conservation,
@@ -48,7 +49,10 @@ from sphcourse.course.figures import (
     _square,
     _Writer,
     animate_shock_tubes,
+    comparison_cells,
+    comparison_row,
     figure_wave_diagram,
+    oscillation_title,
     plot_planet_relaxation,
     plot_viscosity_settings,
 )
@@ -189,16 +193,17 @@ def _oscillation_history(w: _Writer, tubes: list) -> None:
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     for s in kept:
         snaps = [snap for snap in s.snapshots if snap["t"] > 0]
-        ax.plot([snap["t"] for snap in snaps], [oscillation_measure(s, snapshot=snap) for snap in snaps],
+        om = [oscillation_measure(s, snapshot=snap) for snap in snaps]
+        ax.plot([snap["t"] for snap in snaps], [np.nan if v is None else v for v in om],
                 "o-", ms=3, label=_label(s))
     ax.set(xlabel="time $t$ (s)", ylabel="oscillation measure OM (dimensionless)",
-           title="spurious variation of the velocity profile, |x| < 0.4 m")
+           title=oscillation_title(kept[0]))
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     w.figure(fig, "oscillation_history", "Oscillation measure OM (excess total variation of the velocity "
-             f"over the exact solution's) against time. {_code_sentence(kept)}",
-             [run_record(s) for s in kept])
+             "over the exact solution's) against time, at each time over the window where the exact "
+             f"solution then holds. {_code_sentence(kept)}", [run_record(s) for s in kept])
 
 
 def _viscosity_label(saved: SavedRun) -> str:
@@ -255,21 +260,19 @@ def _shock_tube_movie(w: _Writer, tubes: list) -> None:
 
 def _table_project1(w: _Writer, used: list) -> list[dict]:
     """``results.md``: L1 errors, oscillation measure and energy drift of every run drawn."""
-    from sphcourse.course.analysis import l1_errors, oscillation_measure
-
     rows = []
     for s in used:
-        err = l1_errors(s)
         rows.append({"run": _name(s), "scene": s.scene.name, "code": s.code["by"], "author": s.author,
-                     **{f"L1_{k}": err[k] for k in ("rho", "v", "p", "e")}, "OM": oscillation_measure(s),
-                     "energy_drift": s.energy_drift(), "steps": s.steps, "t": s.t})
-    text = ["| run | scene | code | L1(ρ) (kg m⁻¹) | L1(v) (m s⁻¹) | L1(p) (Pa) | L1(e) (J kg⁻¹) | OM "
-            "| energy drift |", "|---|---|---|---|---|---|---|---|---|"]
+                     **comparison_row(s), "energy_drift": s.energy_drift(), "steps": s.steps, "t": s.t})
+    text = [WINDOW_SENTENCE, "",
+            "| run | scene | code | L1(ρ) (kg m⁻¹) | L1(v) (m s⁻¹) | L1(p) (Pa) | L1(e) (J kg⁻¹) | OM "
+            "| window (m) | energy drift |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        text.append(f"| {r['run']} | {r['scene']} | {r['code']} | {r['L1_rho']:.4f} | {r['L1_v']:.4f} | "
-                    f"{r['L1_p']:.4f} | {r['L1_e']:.4f} | {r['OM']:.2f} | {r['energy_drift']:.1e} |")
-    w.table("results", "L1 errors against the exact solution (|x| < 0.4 m), oscillation measure and "
-            "relative energy drift of the saved runs.", "\n".join(text) + "\n", [run_record(s) for s in used])
+        text.append(f"| {r['run']} | {r['scene']} | {r['code']} | {comparison_cells(r)} | "
+                    f"{r['energy_drift']:.1e} |")
+    w.table("results", "L1 errors against the exact solution, oscillation measure and relative energy "
+            f"drift of the saved runs. {WINDOW_SENTENCE}", "\n".join(text) + "\n",
+            [run_record(s) for s in used])
     return rows
 
 

@@ -6,9 +6,11 @@ A run folder holds
   ``phi`` when the run has self-gravity);
 * ``summary.json``: :meth:`~sphcourse.solver.engine.RunResult.summary` (the scene with
   its effects, steps, timings, conservation diagnostics) and the comparison with the
-  exact solution (``l1_errors``, ``oscillation_measure_v``, ``comparison_window``;
+  exact solution (``l1_errors``, ``oscillation_measure_v``, ``comparison_window``: where
+  the exact solution holds at the end of the run, ``comparison_window_text``;
   ``oscillation_measure_v`` is null where it is undefined, with the reason in
-  ``oscillation_measure_v_reason``), ``analysis_errors`` (each derived quantity or file
+  ``oscillation_measure_v_reason``, and ``l1_errors`` null with ``l1_errors_reason``
+  where no part of the tube is left), ``analysis_errors`` (each derived quantity or file
   that could not be computed, with its error: the data are written first, so a failed
   analysis loses nothing), ``code`` (whose code the effects are: :func:`whose_code`),
   and ``settings`` and ``author`` where they are known;
@@ -259,8 +261,12 @@ def analyse_run(result: RunResult, summary: dict) -> dict:
 
     ``l1_errors`` (None without an exact solution) and, for a scene with one,
     ``oscillation_measure_v`` (None where it is undefined, with the reason in
-    ``oscillation_measure_v_reason``) and ``comparison_window``. A quantity that fails is
-    None and its error is recorded in ``summary["analysis_errors"]`` (name -> message).
+    ``oscillation_measure_v_reason``), ``comparison_window`` (the (lo, hi) both are taken
+    over: :func:`sphcourse.course.analysis.valid_window`, where the exact solution holds at
+    the end of the run; None where no part of the tube is left, and ``l1_errors`` None with
+    the reason in ``l1_errors_reason``) and ``comparison_window_text`` (it in words). A
+    quantity that fails is None and its error is recorded in ``summary["analysis_errors"]``
+    (name -> message).
 
     Parameters
     ----------
@@ -272,16 +278,21 @@ def analyse_run(result: RunResult, summary: dict) -> dict:
     dict
         ``summary``.
     """
-    from sphcourse.course.analysis import l1_errors, oscillation_measure_details
+    from sphcourse.course.analysis import l1_errors, oscillation_measure_details, valid_window_details
 
     errors = summary.pop("analysis_errors", {})
     summary["l1_errors"] = _attempt(errors, "l1_errors", lambda: l1_errors(result))
     if result.scene.exact is not None:
+        where = _attempt(errors, "comparison_window", lambda: valid_window_details(result))
+        if where:
+            summary["comparison_window"] = list(where["window"]) if where["window"] is not None else None
+            summary["comparison_window_text"] = where["text"]
+            if summary["l1_errors"] is None and "l1_errors" not in errors:
+                summary["l1_errors_reason"] = where["reason"] or "no particle in the window"
         om = _attempt(errors, "oscillation_measure_v", lambda: oscillation_measure_details(result))
         summary["oscillation_measure_v"] = om["value"] if om else None
         if om and om["reason"]:
             summary["oscillation_measure_v_reason"] = om["reason"]
-        summary["comparison_window"] = list(result.scene.window) if result.scene.window else None
     summary["analysis_errors"] = errors
     return summary
 
@@ -529,8 +540,10 @@ def _saved_scene(summary: dict) -> SimpleNamespace:
     rec = summary["scene"]
     meta = dict(rec.get("meta", {}))
     exact = _shock_tube_exact(meta) if rec["dim"] == 1 else None
+    # a tube whose meta describes it (boundary, extent, ...) gets its window from the physics
+    # (analysis.valid_window); the recorded one stands in for runs saved before it was recorded
     window = tuple(summary["comparison_window"]) if summary.get("comparison_window") else None
-    if exact is not None and window is None:
+    if exact is not None and window is None and "boundary" not in meta:
         window = (-0.4, 0.4)
     return SimpleNamespace(name=rec["name"], description=rec.get("description", ""),
                            particles=SimpleNamespace(n=int(rec["n_particles"]), dim=int(rec["dim"])),

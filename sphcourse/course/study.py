@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from sphcourse.course.analysis import l1_errors
+from sphcourse.course.analysis import MARGIN_H, l1_errors, valid_window_details
 from sphcourse.scenes import make_scene
 from sphcourse.scenes.initial_conditions import plummer_sphere
 from sphcourse.solver.engine import SimulationUnstable, run
@@ -37,7 +37,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
 __all__ = ["sweep", "Study", "code_version", "pareto_front", "gravity_tradeoff",
-           "cached_run", "RunRecord"]
+           "cached_run", "RunRecord", "common_window", "describe_window"]
 
 _PACKAGE = Path(__file__).resolve().parent.parent
 
@@ -78,6 +78,10 @@ class Study:
     scene: str
     metric: str
     rows: list = field(default_factory=list)
+    #: the settings every row shares (``sweep``'s ``base``); the rows' ``settings`` are what differs
+    base: dict = field(default_factory=dict)
+    #: the comparison window of an L1 metric shared by every row, (lo, hi) in m; None: each row's own
+    window: tuple | None = None
 
     @property
     def stable(self) -> list[dict]:
@@ -103,26 +107,50 @@ class Study:
         ok = [r for r in self.stable if r["error"] <= target]
         return min(ok, key=lambda r: r["wall_time"]) if ok else None
 
-    def label(self, row: dict) -> str:
-        """The settings of ``row`` as ``key=value, ...``."""
-        return ", ".join(f"{k}={v}" for k, v in row["settings"].items())
+    def label(self, row: dict, base: bool = False) -> str:
+        """The settings of ``row`` as ``key=value, ...``; with ``base``, the shared ones first."""
+        settings = {**self.base, **row["settings"]} if base else row["settings"]
+        return ", ".join(f"{k}={v}" for k, v in settings.items())
+
+    def window_text(self) -> str:
+        """Where the metric was measured, in words (empty for a metric without a window).
+
+        ``"L1(rho) over -0.273 < x < 0.309 m (where the exact solution holds for every run)"``
+        for a shared window, else ``"L1(rho) over each run's own window"`` (the rows'
+        ``window``).
+        """
+        if not self.metric.startswith("L1("):
+            return ""
+        if self.window is not None:
+            return f"{self.metric} over {describe_window(self.window)}"
+        return f"{self.metric} over each run's own window (where its exact solution holds)"
 
     def to_markdown(self, columns: list[str] | None = None) -> str:
-        """A markdown table of all rows: the settings (or ``columns``), error, times and steps."""
+        """A markdown table of all rows: the settings (or ``columns``), error, times and steps.
+
+        The line above the table states the shared settings (``base``) and where the error
+        was measured; without a shared window each row's own is a column.
+        """
         keys = columns or list(self.rows[0]["settings"]) if self.rows else []
-        head = "| " + " | ".join(keys + [self.metric, "wall time (s)", "compile (s)", "steps"]) + " |"
-        sep = "|" + "---|" * (len(keys) + 4)
-        lines = [head, sep]
+        own = self.window is None and self.metric.startswith("L1(")
+        head = "| " + " | ".join(keys + [self.metric, "wall time (s)", "compile (s)", "steps"]
+                                 + (["window (m)"] if own else [])) + " |"
+        sep = "|" + "---|" * (len(keys) + 4 + own)
+        shared = f"shared settings: {self.label({'settings': {}}, base=True)}" if self.base else ""
+        notes = [t for t in (shared, self.window_text()) if t]
+        lines = ([f"({'; '.join(notes)})", ""] if notes else []) + [head, sep]
         for r in self.rows:
             vals = ([f"{r['error']:.4g}", f"{r['wall_time']:.4f}", f"{r['compile_time']:.2f}",
                      str(r["steps"])] if "unstable" not in r
                     else ["unstable", "-", "-", f"stopped at step {r['steps']}"])
+            if own:
+                vals.append(_fmt_span(r.get("window")))
             lines.append("| " + " | ".join([str(r["settings"].get(k, "")) for k in keys] + vals) + " |")
         return "\n".join(lines)
 
     def plot(self, ax: Axes | None = None, label: str | None = None, annotate: bool = False,
              **style: Any) -> Axes:
-        """Error against wall time (log-log), Pareto front as a line."""
+        """Error against wall time (log-log), Pareto front as a line; the y label names the window."""
         import matplotlib.pyplot as plt
 
         if ax is None:
@@ -137,15 +165,86 @@ class Study:
                 ax.annotate(self.label(r), (r["wall_time"], r["error"]), fontsize=7,
                             xytext=(3, 3), textcoords="offset points")
         ax.set_xlabel("wall time per run (s), median of repeats")
-        ax.set_ylabel(self.metric)
+        where = (f" over {_fmt_span(self.window)} m" if self.window is not None
+                 else " (each run's own window)" if self.metric.startswith("L1(") else "")
+        ax.set_ylabel(self.metric + where)
         return ax
 
 
-def _error(result, metric):
+_METRICS = ("L1(rho)", "L1(v)", "L1(p)", "L1(e)", "|energy drift|")
+
+
+def _fmt_span(window):
+    """``"-0.273 < x < 0.309"`` for a window (lo, hi), ``"-"`` for None."""
+    return "-" if window is None else f"{window[0]:.3g} < x < {window[1]:.3g}"
+
+
+def describe_window(window: tuple[float, float], where: str = "where the exact solution holds for every run"
+                    ) -> str:
+    """A shared comparison window in words: ``"-0.273 < x < 0.309 m (where ...)"``."""
+    return f"{_fmt_span(window)} m ({where})"
+
+
+def _planned(scene):
+    """A stand-in for a run of ``scene`` that has reached its end time (for :func:`valid_window`)."""
+    from types import SimpleNamespace
+
+    tc = scene.time
+    return SimpleNamespace(scene=scene, t=tc.t_end if tc.t_end is not None else tc.dt * tc.n_steps)
+
+
+def _run_window(scene_name, settings, margin_h=MARGIN_H):
+    """valid_window_details of a run of ``scene_name`` with ``settings`` at its end time (not run)."""
+    return valid_window_details(_planned(make_scene(scene_name, **settings)), margin_h=margin_h)
+
+
+def common_window(scene: str, settings: Iterable[dict], base: dict | None = None,
+                  margin_h: float = MARGIN_H) -> tuple[float, float]:
+    """The window where the exact solution holds for every one of the runs, at their end times.
+
+    The intersection of :func:`sphcourse.course.analysis.valid_window` of each run of ``scene``
+    with ``{**base, **s}`` for ``s`` in ``settings``, found from the scenes without running
+    them: for a sweep over resolutions the coarsest run (largest h) sets it.
+
+    Parameters
+    ----------
+    scene : str
+        Built-in scene name.
+    settings : iterable of dict
+        The runs' settings.
+    base : dict, optional
+        Settings shared by all of them.
+    margin_h : float
+        The margin of :func:`~sphcourse.course.analysis.valid_window`, in smoothing lengths.
+
+    Returns
+    -------
+    tuple of float
+        (lo, hi) in m.
+
+    Raises
+    ------
+    ValueError
+        If a run has no such window, or the runs' windows do not overlap.
+    """
+    lo, hi = -np.inf, np.inf
+    for s in settings:
+        d = _run_window(scene, {**(base or {}), **s}, margin_h)
+        if d["window"] is None:
+            raise ValueError(f"{scene} with {s}: {d['reason']}")
+        lo, hi = max(lo, d["window"][0]), min(hi, d["window"][1])
+    if not lo < hi:
+        raise ValueError(f"the windows where the exact solution holds for the runs of {scene} do not overlap")
+    return float(lo), float(hi)
+
+
+def _error(result, metric, window=None):
     if metric.startswith("L1("):
-        errs = l1_errors(result)
+        errs = l1_errors(result, window=window)
         if errs is None:
-            raise ValueError(f"scene {result.scene.name!r} has no exact solution for {metric}")
+            why = valid_window_details(result)["reason"] if result.scene.exact is not None else None
+            raise ValueError(f"scene {result.scene.name!r} has no exact solution for {metric}"
+                             + (f" in a window where it holds: {why}" if why else ""))
         return errs[metric[3:-1]]
     if metric == "|energy drift|":
         return abs(result.energy_drift())
@@ -153,7 +252,21 @@ def _error(result, metric):
                      "or '|energy drift|'")
 
 
-def _measure(scene_name, settings, metric, repeats):
+def _row_window(result, metric, window):
+    """The window of the row's L1 (a shared one is checked to lie where the exact solution holds)."""
+    if not metric.startswith("L1("):
+        return None
+    own = valid_window_details(result)
+    if window is None:
+        return own["window"]
+    if own["source"] == "physics" and (own["window"] is None or window[0] < own["window"][0] - 1e-12
+                                       or window[1] > own["window"][1] + 1e-12):
+        raise ValueError(f"the window {_fmt_span(window)} m is not inside the one where the exact solution "
+                         f"of {result.scene.name!r} holds: {own['text']}")
+    return tuple(window)
+
+
+def _measure(scene_name, settings, metric, repeats, window=None, extra_windows=None):
     t0 = time.perf_counter()
     try:
         first = run(make_scene(scene_name, **settings))
@@ -168,9 +281,13 @@ def _measure(scene_name, settings, metric, repeats):
         res = run(make_scene(scene_name, **settings))
         times.append(res.wall_time)
     wall = statistics.median(times)
+    used = _row_window(res, metric, window)
     return {
         "settings": settings,
-        "error": float(_error(res, metric)),
+        "error": float(_error(res, metric, used)),
+        "window": list(used) if used is not None else None,
+        "errors_in": {name: float(_error(res, metric, tuple(w)))
+                      for name, w in (extra_windows or {}).items()},
         "wall_time": wall,
         "wall_times": times,
         "compile_time": max(first.wall_time - wall, 0.0),
@@ -184,8 +301,16 @@ def _measure(scene_name, settings, metric, repeats):
 
 def sweep(scene: str, grid: dict[str, Sequence] | None = None, settings: Iterable[dict] | None = None,
           base: dict | None = None, metric: str = "L1(rho)", repeats: int = 3, cache: bool = True,
-          progress: bool = True) -> Study:
+          progress: bool = True, window: tuple[float, float] | str | None = None,
+          extra_windows: dict[str, tuple[float, float]] | None = None) -> Study:
     """Run ``scene`` for every setting and return a :class:`Study`.
+
+    An L1 metric is measured where the exact solution holds: by default each run in its own
+    :func:`~sphcourse.course.analysis.valid_window` (which shrinks with the run's h), with
+    ``window="common"`` every run in the one window where it holds for all of them
+    (:func:`common_window`: the runs' errors are then comparable), or in an explicit
+    ``window=(lo, hi)``, which must lie inside every run's valid window (a ValueError
+    otherwise).
 
     Parameters
     ----------
@@ -204,7 +329,18 @@ def sweep(scene: str, grid: dict[str, Sequence] | None = None, settings: Iterabl
     cache : bool
         Reuse and store results on disk.
     progress : bool
-        Show a tqdm progress bar.
+        Show a tqdm progress bar (a widget in a notebook, whose text form a built page would
+        keep: the book's chapters pass False).
+    window : tuple of float or "common", optional
+        Where an L1 metric is measured (see above); the rows record it as ``window``.
+    extra_windows : dict, optional
+        Name -> (lo, hi): the metric also measured there, in each row's ``errors_in``
+        (e.g. an older, wrong window, to compare), not checked against the valid window.
+
+    Returns
+    -------
+    Study
+        One row per setting (``settings``: what differs; the study's ``base``: what is shared).
     """
     combos = []
     if grid:
@@ -215,9 +351,16 @@ def sweep(scene: str, grid: dict[str, Sequence] | None = None, settings: Iterabl
         raise ValueError("sweep needs a grid or a list of settings")
     if not (isinstance(repeats, int) and repeats >= 1):
         raise ValueError(f"repeats must be a positive integer, got {repeats!r}")
+    if metric not in _METRICS:
+        raise ValueError(f"unknown metric {metric!r}; use {', '.join(map(repr, _METRICS))}")
     base = dict(base or {})
+    if isinstance(window, str):
+        if window != "common":
+            raise ValueError(f"window must be (lo, hi), 'common' or None, got {window!r}")
+        window = common_window(scene, combos, base) if metric.startswith("L1(") else None
     version = code_version()
-    study = Study(scene=scene, metric=metric)
+    study = Study(scene=scene, metric=metric, base=base,
+                  window=tuple(window) if window is not None and metric.startswith("L1(") else None)
     iterator = combos
     if progress:
         from tqdm.auto import tqdm
@@ -227,24 +370,29 @@ def sweep(scene: str, grid: dict[str, Sequence] | None = None, settings: Iterabl
         full = {**base, **combo}
         key = hashlib.sha256(json.dumps(
             {"scene": scene, "settings": full, "metric": metric, "repeats": repeats,
+             "window": study.window, "extra": extra_windows,
              "code": version, "machine": _machine()}, sort_keys=True, default=str).encode()).hexdigest()[:24]
-        path = _cache_dir() / f"{key}.json"
-        row = None
-        if cache and path.exists():
-            try:
-                row = json.loads(path.read_text())
-            except (OSError, ValueError):
-                row = None
-        if row is None:
-            row = _measure(scene, full, metric, repeats)
-            if cache:
-                path.parent.mkdir(parents=True, exist_ok=True)
-                tmp = path.with_suffix(".tmp")
-                tmp.write_text(json.dumps(row, default=float))
-                tmp.replace(path)
+        row = _cached_row(_cache_dir() / f"{key}.json", cache, lambda full=full: _measure(
+            scene, full, metric, repeats, study.window, extra_windows))
         row["settings"] = combo
         study.rows.append(row)
     return study
+
+
+def _cached_row(path, cache, measure):
+    """The row stored at ``path`` (with ``cache``), else ``measure()``, stored there (with ``cache``)."""
+    if cache and path.exists():
+        try:
+            return json.loads(path.read_text())
+        except (OSError, ValueError):
+            pass
+    row = measure()
+    if cache:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(row, default=float))
+        tmp.replace(path)
+    return row
 
 
 

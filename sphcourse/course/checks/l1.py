@@ -2,12 +2,14 @@ r"""``check_l1_error``: a student's L1 error against the exact solution (chapter
 
 The answer must be the mean absolute difference,
 :math:`L_1(q) = \frac{1}{N}\sum_{i=1}^{N} |q_i - q_\mathrm{exact}(x_i)|`, over the particles
-handed in (the chapter passes those inside the comparison window), the same definition as
-:func:`sphcourse.course.analysis.l1_errors`. The test arrays are chosen so that the usual
-slips give different numbers: the sum instead of the mean, the root-mean-square (L2) or
-the largest difference (L-infinity) instead, the error relative to the exact value, the
-differences without the absolute value, the arguments' order mattering, an integral with
-dx. One function per mistake recognised; :func:`check_l1_error` only drives them.
+handed in (the chapter passes those inside the window where the exact solution holds,
+:func:`sphcourse.course.analysis.valid_window`), the same definition as
+:func:`sphcourse.course.analysis.l1_errors`, which takes that window by default. The test
+arrays are chosen so that the usual slips give different numbers: the sum instead of the
+mean, the root-mean-square (L2) or the largest difference (L-infinity) instead, the error
+relative to the exact value, the differences without the absolute value, the arguments'
+order mattering, an integral with dx. One function per mistake recognised;
+:func:`check_l1_error` only drives them.
 """
 from __future__ import annotations
 

@@ -24,6 +24,7 @@ EFFECTS = {
     "density_h_solve": "sphcourse.solver.effects.density:DensityAndSmoothingLength",
     "self_gravity": "sphcourse.solver.effects.gravity:SelfGravity",
     "damping": "sphcourse.solver.effects.damping:Damping",
+    "fixed_walls": "sphcourse.solver.effects.boundary:FixedWalls",
 }
 
 
