@@ -192,7 +192,11 @@ def test_project1_writes_every_file_with_provenance(project1_dir):
         "dim": 1, "integrator": "leapfrog", "t_final": pytest.approx(0.2), "steps": 40}
     rows = {r["run"]: r for r in manifest["results"]["runs"]}
     assert rows["sod-lab (viscosity on)"]["L1_rho"] <= 0.02                 # as tests/test_sod.py
-    assert "| sod-lab (viscosity on) |" in (project1_dir / "results.md").read_text()
+    results = (project1_dir / "results.md").read_text()
+    assert "| sod-lab (viscosity on) |" in results
+    # every L1 is taken where the exact solution holds, and the table says where
+    assert rows["sod-lab (viscosity on)"]["window"] == pytest.approx([-0.31836, 0.35448], abs=1e-5)
+    assert "| -0.318 < x < 0.354 |" in results and "the window where its exact solution holds" in results
 
 
 def test_project2_writes_every_file_with_provenance(project2_dir):

@@ -19,7 +19,7 @@ import pytest
 from test_figures import build_report, mp4_tags, page_text, pdf_info
 
 from sphcourse.course import figures as F
-from sphcourse.course.analysis import l1_errors
+from sphcourse.course.analysis import l1_errors, valid_window
 from sphcourse.course.run_folder import load_run, save_run
 from sphcourse.io.planet_file import write_planet
 from sphcourse.scenes import make_scene
@@ -91,7 +91,10 @@ def test_project1_numbers_are_those_of_the_students_run(project1):
     for k in ("rho", "v", "p", "e"):
         assert rows["mine"][f"L1_{k}"] == pytest.approx(library[k], rel=ROUND_OFF), k
     assert rows["mine"]["OM"] > 5 * rows["viscous"]["OM"]          # the ringing without viscosity
-    assert "| mine | sod-lab | student |" in (out / "results.md").read_text()
+    results = (out / "results.md").read_text()
+    assert "| mine | sod-lab | student |" in results
+    assert rows["mine"]["window"] == pytest.approx(list(valid_window(run(make_scene("sod-lab-inviscid")))))
+    assert "the window where its exact solution holds" in results
 
 
 def test_project1_provenance_names_whose_code_and_the_author(project1):

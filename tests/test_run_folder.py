@@ -18,7 +18,7 @@ import pytest
 
 from sphcourse.__main__ import main
 from sphcourse.course import figures as F
-from sphcourse.course.analysis import l1_errors
+from sphcourse.course.analysis import l1_errors, valid_window
 from sphcourse.course.run_folder import FINAL_FIELDS, RunFolderError, find_runs, load_run, save_run
 from sphcourse.scenes import make_scene
 from sphcourse.solver import naive
@@ -65,6 +65,10 @@ def test_save_run_writes_a_run_folder_that_reads_back_bit_for_bit(short_runs):
     # the exact solution comes back from the recorded states: the same L1 errors
     assert l1_errors(saved) == pytest.approx(l1_errors(mine), rel=1e-14)
     assert l1_errors(saved) == pytest.approx(saved.summary["l1_errors"], rel=1e-14)
+    # over the window where the exact solution holds, found again from the recorded meta data
+    assert valid_window(saved) == pytest.approx(valid_window(mine), rel=1e-14)
+    assert saved.summary["comparison_window"] == pytest.approx(list(valid_window(mine)), rel=1e-14)
+    assert saved.summary["comparison_window_text"].endswith("(where the exact solution holds at t = 0.02 s)")
 
 
 def test_the_folder_says_whose_code_each_effect_was(short_runs):
