@@ -2,7 +2,7 @@ r"""Print-quality figures and movies of the two projects, for the lab reports.
 
 ::
 
-    python -m sphcourse figures project1 OUTDIR [--no-stamp] [--overwrite] [--quick]
+    python -m sphcourse figures project1 OUTDIR [--no-stamp] [--overwrite]
     python -m sphcourse figures project2 OUTDIR [--no-stamp] [--overwrite] [--quick]
     python -m sphcourse figures project1 OUTDIR --run DIR [--run DIR ...] [--no-stamp] [--overwrite]
 
@@ -28,7 +28,8 @@ outside a git checkout; ``+modified`` when the checkout has uncommitted changes)
 * in the mp4's ``comment`` tag and the GIF's comment extension;
 * and, unless ``stamp=False`` (``--no-stamp``), as a small grey line under the figure.
 
-The runs are those of the book's chapters: Project 1 runs in about a second;
+The runs are those of the book's chapters: Project 1's take seconds (the whole command
+about 16 s, most of it drawing);
 Project 2 uses :func:`sphcourse.course.study.cached_run` with the settings of chapters 10
 and 11, so after the book has been built (same ``SPHCOURSE_CACHE``) it reuses their
 runs, and otherwise computes them (about two minutes on two cores). ``quick=True``
@@ -1271,7 +1272,7 @@ def make_figures(project: str, outdir: str | Path, stamp: bool = True, overwrite
     Raises
     ------
     ValueError
-        Unknown project; ``quick`` with ``runs``; no run in ``runs`` for this project.
+        Unknown project; ``quick`` for Project 1 or with ``runs``; no run in ``runs`` for this project.
     FileNotFoundError, sphcourse.course.run_folder.RunFolderError
         A path of ``runs`` that does not exist or is not a run folder (nothing is written).
     FileExistsError
@@ -1280,8 +1281,10 @@ def make_figures(project: str, outdir: str | Path, stamp: bool = True, overwrite
     if project not in FIGURE_SETS:
         raise ValueError(f"unknown figure set {project!r}; known: {', '.join(sorted(FIGURE_SETS))}")
     fs = FIGURE_SETS[project]
+    if quick and project != "project2":
+        raise ValueError(f"quick shortens Project 2's runs only; {project}'s figures always come "
+                         "from the complete runs")
     saved = _saved_runs(runs, quick)
-    quick = bool(quick) and project == "project2"      # Project 1's runs are always complete
     outdir = Path(outdir)
     _check_outdir(outdir, overwrite)
     outdir.parent.mkdir(parents=True, exist_ok=True)
