@@ -362,7 +362,7 @@ def _report_run(plan, result, summary, folder):
     errs = summary.get("l1_errors")
     where = f" over {summary['comparison_window_text']}" if summary.get("comparison_window_text") else ""
     if errs:
-        print(f"L1 errors{where}: " + ", ".join(f"{k} {v:.4f}" for k, v in errs.items()))
+        print(f"L1 errors{where}: " + ", ".join(f"{k} {v:.3g}" for k, v in errs.items()))
     elif summary.get("l1_errors_reason"):
         print(f"L1 errors: none ({summary['l1_errors_reason']}); null in summary.json")
     if summary.get("oscillation_measure_v_reason"):
