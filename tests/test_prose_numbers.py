@@ -99,6 +99,8 @@ ALLOWED: dict[str, list[tuple[str, str]]] = {
         (r"\approx 0.261", "exact: 2/3 - 4/pi^2"),
         (r"$5.68\times10^{26}", "Saturn's mass, data the exercise gives"),
         ("factor 0.21 measured by the Cassini", "Saturn's moment of inertia, data the exercise gives"),
+        (r"by a factor $0.4/0.21 \approx 1.9$",
+         "exact arithmetic on the uniform sphere's 0.4 and the given 0.21 (the cell asserts the ratio)"),
     ],
     "11_planetary_collisions": [
         ("total energy within 1 %", "the tolerance of tests/test_collision.py"),
@@ -109,6 +111,8 @@ ALLOWED: dict[str, list[tuple[str, str]]] = {
         ("start about $10^7$ times hotter", "the scene's set-up (the initial contrast)"),
         ("the densest 2 % of the particles", "a definition of the measured radius"),
         ("1.5–2 times the value measured", "how the test bounds were set, a policy"),
+        (r"$\sqrt{p_L/p_R} = \sqrt{10^5} \approx 316$",
+         "exact arithmetic on the set-up (equal densities: the sound speeds differ by sqrt(p_L/p_R))"),
     ],
     "13_whole_solver": [
         ("Fifteen fixed steps of 20 s", "the fixed step the text sets"),

@@ -1,5 +1,7 @@
 """`python -m sphcourse student-notebooks` removes solutions and outputs, rewrites the book's markup
 into plain Markdown, and writes notebooks that run from any folder."""
+import copy
+import json
 import os
 import re
 import shlex
@@ -256,3 +258,96 @@ def test_instructor_execute_command_runs_a_student_notebook(student_dir, tmp_pat
     assert any(c.get("outputs") for c in executed.cells if c.cell_type == "code")
     assert not any(o.output_type == "error" for c in executed.cells if c.cell_type == "code"
                    for o in c.outputs)
+
+
+# ------------------------------------------------------------------ glued values
+
+#: A glue role of the book's prose, as tests/test_prose_numbers.py reads it.
+GLUE_ROLE = re.compile(r"\{glue(?::[\w-]*)?\}`(?P<body>[^`]*)`")
+#: The placeholder a glue role becomes when the student version has no value for it.
+PLACEHOLDER = re.compile(r"⟨[^⟩\n]+, computed when you run the notebook⟩")
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_no_glue_markup_in_student_notebooks(student_dir, path):
+    """Every glue role of the prose kept for the student is a readable placeholder, never markup."""
+    _, outside = split_cells(nbformat.read(path, as_version=4))
+    roles = [m.group("body") for c in outside if c.cell_type == "markdown"
+             for m in GLUE_ROLE.finditer(c.source)]
+    stud = nbformat.read(student_dir / path.name, as_version=4)
+    text = "\n".join(c.source for c in stud.cells if c.cell_type == "markdown")
+    assert "{glue" not in text, f"{path.name}: glue markup left in the student version"
+    left = sorted({body for body in roles if body in text})
+    assert not left, f"{path.name}: glue roles' name:format left in the student version: {left}"
+    assert len(PLACEHOLDER.findall(text)) == len(roles), (path.name, PLACEHOLDER.findall(text), roles)
+
+
+def test_glue_roles_become_values_or_placeholders():
+    src = ("sped up {glue:text}`speedup:.1f`x, {glue:text}`share:.0%` of it, {glue:text}`n_part:d` "
+           "particles, {glue:text}`label`, {glue}`raw` and {glue:text}`missing_one:.2f`")
+    values = {"speedup": "4.7123", "share": "0.25", "n_part": "5000", "label": "'tree'", "raw": "1.5"}
+    later = "computed when you run the notebook"
+    assert to_plain_markdown(src, glue=values) == (
+        f"sped up 4.7x, 25% of it, 5000 particles, tree, 1.5 and ⟨missing one, {later}⟩")
+    assert to_plain_markdown(src) == (
+        f"sped up ⟨speedup, {later}⟩x, ⟨share, {later}⟩ of it, ⟨n part, {later}⟩ particles, "
+        f"⟨label, {later}⟩, ⟨raw, {later}⟩ and ⟨missing one, {later}⟩")
+    # a value the format cannot take (numpy 2's repr of a numpy scalar) is a placeholder, as the
+    # book shows nothing for it
+    assert to_plain_markdown("{glue:text}`speedup:.1f`", glue={"speedup": "np.float64(4.7)"}) == \
+        f"⟨speedup, {later}⟩"
+    with pytest.raises(TypeError, match="mapping"):
+        to_plain_markdown("{glue:text}`speedup:.1f`", glue={"speedup": 4.7})
+
+
+def _glued_outputs(monkeypatch, values: dict) -> list:
+    """The outputs that myst-nb's glue(name, value, display=False) gives in a notebook cell."""
+    import myst_nb.ext.glue as glue_module
+
+    shown = []
+    monkeypatch.setattr(glue_module, "ipy_display",
+                        lambda data, raw, metadata: shown.append((data, metadata)))
+    for name, value in values.items():
+        glue_module.glue(name, value, display=False)
+    return [nbformat.v4.new_output("display_data", data=data, metadata=metadata) for data, metadata in shown]
+
+
+def test_glued_values_from_an_executed_notebook_or_the_build(tmp_path, monkeypatch):
+    """read_glue reads an executed notebook and myst-nb's .glue.json; the student version shows the values."""
+    import logging
+
+    from myst_nb.ext.glue import extract_glue_data
+
+    nb = nbformat.v4.new_notebook()
+    code = nbformat.v4.new_code_cell("glue('speedup', t1 / t2, display=False)")
+    nb.cells = [nbformat.v4.new_markdown_cell("# Gravity"), code,
+                nbformat.v4.new_markdown_cell("The tree was {glue:text}`speedup:.1f` times as fast for "
+                                              "{glue:text}`n_part:d` particles."),
+                nbformat.v4.new_markdown_cell("```{solution-start} ex\n```"),
+                nbformat.v4.new_code_cell("answer = 42"),
+                nbformat.v4.new_markdown_cell("```{solution-end}\n```")]
+    source = tmp_path / "src"
+    source.mkdir()
+    nbformat.write(nb, source / "09_gravity.ipynb")            # as committed: no outputs
+    code.outputs = _glued_outputs(monkeypatch, {"speedup": 4.7123, "n_part": 5000})
+    executed = tmp_path / "executed"
+    executed.mkdir()
+    nbformat.write(nb, executed / "09_gravity.ipynb")
+    assert student.read_glue(executed / "09_gravity.ipynb") == {"speedup": "4.7123", "n_part": "5000"}
+    build = tmp_path / "jupyter_execute" / "notebooks"           # what the book build leaves
+    build.mkdir(parents=True)
+    data = extract_glue_data(copy.deepcopy(nb), [0] * len(nb.cells), logging.getLogger("test"))
+    (build / "09_gravity.glue.json").write_text(json.dumps(data), encoding="utf-8")
+    assert student.read_glue(build / "09_gravity.glue.json") == {"speedup": "4.7123", "n_part": "5000"}
+    for glue in (build, executed, {"09_gravity": {"speedup": "4.7123", "n_part": "5000"}}):
+        out = student.write_student_notebooks(tmp_path / "out", [source / "09_gravity.ipynb"], glue=glue)
+        prose = nbformat.read(out[0], as_version=4).cells[2].source
+        assert prose == "The tree was 4.7 times as fast for 5000 particles.", glue
+    bare = student.write_student_notebooks(tmp_path / "bare", [source / "09_gravity.ipynb"])
+    assert nbformat.read(bare[0], as_version=4).cells[2].source == (
+        "The tree was ⟨speedup, computed when you run the notebook⟩ times as fast for "
+        "⟨n part, computed when you run the notebook⟩ particles.")
+    with pytest.raises(ValueError, match="not among"):
+        student.write_student_notebooks(tmp_path / "o", [source / "09_gravity.ipynb"], glue={"10_x": {}})
+    with pytest.raises(NotADirectoryError):
+        student.write_student_notebooks(tmp_path / "o", [source / "09_gravity.ipynb"], glue=tmp_path / "none")

@@ -27,18 +27,26 @@ next to it), a link to a page of the book its title, ``{ref}`` its target's
 text; directives (``{exercise}``, ``{admonition}``, ``{note}``, ``{math}``, ...)
 become a bold title followed by their body, and ``(label)=`` targets go.
 
+A value the book inserts from a cell with myst-nb's glue (``{glue:text}`name:.2f```) exists
+only once the notebook has run. Given the glue data of an executed copy (:func:`read_glue`:
+the ``.glue.json`` myst-nb writes beside each executed notebook, or the executed notebook
+itself), the student version shows the value formatted as the book shows it; without it, a
+placeholder that names the value (its glue name, underscores as spaces) and says where it
+comes from, e.g. "⟨tree speedup 05, computed when you run the notebook⟩".
+
 Data the notebooks read from outside the package (the stored benchmark
 results) come through :func:`benchmark_result`, so a notebook runs from any
 folder.
 """
 from __future__ import annotations
 
+import ast
 import copy
 import json
 import os
 import re
 import zipfile
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -46,7 +54,7 @@ import nbformat
 
 __all__ = ["strip_solutions", "student_notebook", "to_plain_markdown", "course_links", "CourseLinks",
            "write_student_notebooks", "write_student_zip", "benchmark_result", "SolutionMarkupError",
-           "STUDENT_FOLDER", "TEMPLATE_TAG", "NoNotebooksError"]
+           "STUDENT_FOLDER", "TEMPLATE_TAG", "NoNotebooksError", "read_glue", "GlueValues"]
 
 _START = re.compile(r"^\s*(`{3,}|:{3,})\s*\{solution-start\}\s*(\S*)")
 _END = re.compile(r"^\s*(`{3,}|:{3,})\s*\{solution-end\}")
@@ -256,6 +264,120 @@ def course_links(paths: Iterable[str | os.PathLike]) -> CourseLinks:
     return links
 
 
+# ------------------------------------------------------------------ glued values
+
+#: A notebook's glue data: ``{name: the text/plain of its value}`` (:func:`read_glue`).
+GlueValues = Mapping[str, str]
+
+
+def _text(value) -> str | None:
+    """A notebook output's text (nbformat keeps multi-line text as a list of lines on disk)."""
+    if isinstance(value, list):
+        return "".join(value)
+    return value if isinstance(value, str) else None
+
+
+def read_glue(path: str | os.PathLike) -> dict[str, str]:
+    """The glued values of an executed notebook, ``{name: text/plain}``.
+
+    Parameters
+    ----------
+    path : path-like
+        The ``<notebook>.glue.json`` that myst-nb writes for each executed notebook in the
+        build's ``jupyter_execute`` folder (``app.env.mystnb_config.output_folder``), or an
+        executed notebook (``.ipynb``) whose code cells still hold the outputs of their
+        ``glue(...)`` calls (e.g. one run with ``jupyter execute``).
+
+    Returns
+    -------
+    dict
+        Every glued name with the ``text/plain`` of its value (names without one are left out).
+
+    Raises
+    ------
+    ValueError
+        If a ``.json`` file is not a JSON object of glued outputs.
+    """
+    path = Path(path)
+    out: dict[str, str] = {}
+    if path.suffix == ".ipynb":
+        for cell in nbformat.read(path, as_version=4).cells:
+            for output in cell.get("outputs", []) if cell.cell_type == "code" else []:
+                record = output.get("metadata", {}).get("scrapbook")
+                if isinstance(record, dict) and "name" in record:
+                    text = _text(output.get("data", {}).get(record.get("mime_prefix", "") + "text/plain"))
+                    if text is not None:
+                        out[record["name"]] = text
+        return out
+    data = json.loads(path.read_text(encoding="utf-8"))
+    if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
+        raise ValueError(f"{path} is not a myst-nb glue file (a JSON object: name -> glued output)")
+    for name, output in data.items():
+        text = _text(output.get("data", {}).get("text/plain"))
+        if text is not None:
+            out[name] = text
+    return out
+
+
+def _format_glued(text: str, fmt: str) -> str:
+    """``text/plain`` formatted as myst-nb's ``{glue:text}`` role does (ValueError/TypeError if it cannot)."""
+    try:
+        value = ast.literal_eval(text)
+    except (SyntaxError, ValueError):
+        value = text
+    if fmt == "":
+        return str(value)
+    kind = fmt[-1]
+    if kind == "s":
+        value = str(value)
+    elif kind in "bcdoxX":
+        value = int(value)
+    elif kind in "eEfFgGn%":
+        value = float(value)
+    return format(value, fmt)
+
+
+@dataclass
+class _Glue:
+    """What the student version knows of a notebook's glued values."""
+
+    values: GlueValues = field(default_factory=dict)
+
+    @classmethod
+    def of(cls, glue) -> _Glue:
+        if glue is None:
+            return cls()
+        if isinstance(glue, _Glue):
+            return glue
+        if isinstance(glue, Mapping) and all(isinstance(k, str) and isinstance(v, str)
+                                             for k, v in glue.items()):
+            return cls(values=glue)
+        raise TypeError("glue must be a mapping {name: text/plain of the value} (see read_glue), "
+                        f"got {type(glue).__name__}")
+
+    @staticmethod
+    def placeholder(key: str) -> str:
+        """The placeholder for a value the student version does not have: its name and its origin."""
+        return f"⟨{' '.join(key.split('_')) or key}, computed when you run the notebook⟩"
+
+    def role(self, role: str, content: str) -> str:
+        """The value (formatted as the book shows it) or the placeholder for one glue role."""
+        kind = role.partition(":")[2]
+        key, fmt = content.strip(), ""
+        if kind == "text" and ":" in key.replace("::", ""):
+            key, fmt = key.rsplit(":", 1)
+        elif kind == "text":
+            fmt = "s"
+        key = key.split("::")[-1]
+        mime = self.values.get(key) if kind in ("text", "", "any") else None
+        if mime is not None:
+            try:
+                return _format_glued(mime, fmt)
+            except (TypeError, ValueError):
+                pass
+        return self.placeholder(key)
+
+
 # ------------------------------------------------------------------ MyST to plain Markdown
 
 _INLINE = re.compile(r"(?:\{(?P<role>[A-Za-z][\w.:+-]*)\})?(?P<ticks>`+)(?P<content>.+?)(?P=ticks)(?!`)",
@@ -269,8 +391,10 @@ _ADMONITIONS = {"note", "tip", "hint", "important", "warning", "caution", "atten
                 "exercise", "solution", "prf:theorem", "prf:proof", "prf:definition", "prf:example"}
 
 
-def _role(role: str, content: str, links: CourseLinks, where: Path | None) -> str:
+def _role(role: str, content: str, links: CourseLinks, where: Path | None, glue: _Glue) -> str:
     """Plain Markdown for one ``{role}`content```."""
+    if role == "glue" or role.startswith("glue:"):
+        return glue.role(role, content)
     m = re.match(r"^(?P<text>.*?)\s*<(?P<target>[^<>]+)>$", content, re.S)
     text, target = (m.group("text") or None, m.group("target")) if m else (None, content)
     name = role.split(":")[-1] if role.startswith(("py:", "std:")) else role
@@ -290,12 +414,12 @@ def _role(role: str, content: str, links: CourseLinks, where: Path | None) -> st
         return f"[{content}]"
     if name == "download":
         return text or Path(target).name
-    if name in _CODE_ROLES or role.startswith("glue"):
+    if name in _CODE_ROLES:
         return f"`{text or target}`"
     return text or target
 
 
-def _inline(text: str, links: CourseLinks, where: Path | None) -> str:
+def _inline(text: str, links: CourseLinks, where: Path | None, glue: _Glue) -> str:
     """Rewrite the roles in a stretch of Markdown outside fences; drop ``(label)=`` and ``%`` lines."""
     lines = [line for line in text.split("\n") if not _TARGET.match(line) and not line.startswith("%")]
     text = "\n".join(lines)
@@ -303,16 +427,21 @@ def _inline(text: str, links: CourseLinks, where: Path | None) -> str:
     def repl(m):
         if m.group("role") is None:
             return m.group(0)             # an ordinary code span: kept as it is
-        return _role(m.group("role"), m.group("content"), links, where)
+        return _role(m.group("role"), m.group("content"), links, where, glue)
 
     return _INLINE.sub(repl, text)
 
 
-def _directive(name: str, args: str, body: list[str], links: CourseLinks, where: Path | None) -> list[str]:
+def _directive(name: str, args: str, body: list[str], links: CourseLinks, where: Path | None,
+               glue: _Glue) -> list[str]:
     """Plain Markdown lines for one directive with its (fence-free) body lines."""
     while body and re.match(r"^\s*:[\w-]+:", body[0]):          # options: not shown
         body = body[1:]
-    inner = to_plain_markdown("\n".join(body), links, where).strip("\n")
+    inner = to_plain_markdown("\n".join(body), links, where, glue).strip("\n")
+    if name == "glue" or name.startswith("glue:"):          # a glued output shown as a block
+        shown = glue.role("glue:any", args.strip()) if name in ("glue", "glue:any") else \
+            glue.placeholder(args.strip().split("::")[-1])
+        return [shown, "", inner] if inner else [shown]
     if name in ("math",):
         return ["$$", inner, "$$"]
     if name in ("code", "code-block", "sourcecode", "code-cell"):
@@ -337,8 +466,8 @@ def _close(lines: list[str], start: int, fence: str) -> int:
     return next((j for j in range(start + 1, len(lines)) if pattern.match(lines[j])), len(lines))
 
 
-def to_plain_markdown(source: str, links: CourseLinks | None = None, where: str | os.PathLike | None = None
-                      ) -> str:
+def to_plain_markdown(source: str, links: CourseLinks | None = None, where: str | os.PathLike | None = None,
+                      glue: GlueValues | None = None) -> str:
     """Rewrite the MyST markup of a markdown cell into Markdown that plain Jupyter shows as meant.
 
     Parameters
@@ -350,14 +479,19 @@ def to_plain_markdown(source: str, links: CourseLinks | None = None, where: str 
         text is shown).
     where : path-like, optional
         The notebook the cell is in; ``{doc}`` targets are relative to its folder.
+    glue : mapping, optional
+        The notebook's glued values, ``{name: text/plain}`` (:func:`read_glue`): a glue role
+        shows its value formatted as the book shows it; without one (or for a name it does
+        not hold) a placeholder "⟨name, computed when you run the notebook⟩".
 
     Returns
     -------
     str
-        Markdown with no role (``{doc}`...```, ``{ref}`...```, ...), no directive
-        fence and no ``(label)=`` target. Ordinary code spans and code fences are kept.
+        Markdown with no role (``{doc}`...```, ``{ref}`...```, ``{glue:text}`...```, ...), no
+        directive fence and no ``(label)=`` target. Ordinary code spans and code fences are kept.
     """
     links = links if links is not None else CourseLinks()
+    glue = _Glue.of(glue)
     where = Path(where) if where is not None else None
     lines = source.split("\n")
     out: list[str] = []
@@ -370,7 +504,7 @@ def to_plain_markdown(source: str, links: CourseLinks | None = None, where: str 
             i += 1
             continue
         if prose:
-            out.append(_inline("\n".join(prose), links, where))
+            out.append(_inline("\n".join(prose), links, where, glue))
             prose = []
         end = _close(lines, i, m.group("fence"))
         d = re.match(r"^\s*\{(?P<name>[\w:.-]+)\}(?P<args>.*)$", m.group("info"))
@@ -378,23 +512,26 @@ def to_plain_markdown(source: str, links: CourseLinks | None = None, where: str 
             out.append("\n".join(lines[i:end + 1]))
         else:
             body = lines[i + 1:end]
-            out.append("\n".join(_directive(d.group("name"), d.group("args"), body, links, where)))
+            out.append("\n".join(_directive(d.group("name"), d.group("args"), body, links, where, glue)))
         i = end + 1
     if prose:
-        out.append(_inline("\n".join(prose), links, where))
+        out.append(_inline("\n".join(prose), links, where, glue))
     return "\n".join(out)
 
 
 def student_notebook(nb: nbformat.NotebookNode, name: str = "notebook", links: CourseLinks | None = None,
-                     where: str | os.PathLike | None = None) -> nbformat.NotebookNode:
+                     where: str | os.PathLike | None = None, glue: GlueValues | None = None
+                     ) -> nbformat.NotebookNode:
     """The student version of ``nb``: :func:`strip_solutions`, then every markdown cell in plain Markdown.
 
-    ``links`` and ``where`` are passed on to :func:`to_plain_markdown`.
+    ``links``, ``where`` and ``glue`` (the glued values of an executed copy, :func:`read_glue`)
+    are passed on to :func:`to_plain_markdown`.
     """
     out = strip_solutions(nb, name)
+    glue = _Glue.of(glue)
     for cell in out.cells:
         if cell.cell_type == "markdown":
-            cell.source = to_plain_markdown(cell.source, links, where)
+            cell.source = to_plain_markdown(cell.source, links, where, glue)
     return out
 
 
@@ -418,20 +555,52 @@ def _notebook_paths(source) -> list[Path]:
     return paths
 
 
+def _glue_of(paths: list[Path], glue) -> dict[str, dict[str, str]]:
+    """``{notebook file name: its glued values}`` from a mapping or a folder (see write_student_notebooks)."""
+    if glue is None:
+        return {}
+    if isinstance(glue, (str, os.PathLike)):
+        folder = Path(glue)
+        if not folder.is_dir():
+            raise NotADirectoryError(f"glue: {folder} is not a folder of executed notebooks or "
+                                     ".glue.json files")
+        found = {}
+        for p in paths:
+            for candidate in (folder / f"{p.stem}.glue.json", folder / p.name):
+                if candidate.is_file() and candidate.resolve() != p.resolve():
+                    found[p.name] = read_glue(candidate)
+                    break
+        return found
+    if not isinstance(glue, Mapping):
+        raise TypeError("glue must be a folder or a mapping {notebook name: values}, "
+                        f"got {type(glue).__name__}")
+    names = {p.name for p in paths} | {p.stem for p in paths}
+    unknown = sorted(str(k) for k in glue if str(k) not in names)
+    if unknown:
+        raise ValueError(f"glue names notebooks that are not among those written: {', '.join(unknown)}")
+    return {p.name: dict(_Glue.of(glue.get(p.name, glue.get(p.stem))).values) for p in paths}
+
+
 def write_student_notebooks(outdir: str | os.PathLike,
-                            source: str | os.PathLike | Iterable[str | os.PathLike] = "notebooks"
-                            ) -> list[Path]:
+                            source: str | os.PathLike | Iterable[str | os.PathLike] = "notebooks",
+                            glue: str | os.PathLike | Mapping[str, GlueValues] | None = None) -> list[Path]:
     """Write a student version of every notebook of ``source`` into ``outdir``.
 
     ``source`` is a folder (every ``*.ipynb`` in it) or a list of notebook paths
     (their file names must differ: all are written into ``outdir``, where their
-    links to each other point). Returns the list of written paths. Existing files
-    of the same name are replaced; nothing else in ``outdir`` is touched. Nothing is
-    written if any notebook fails (:class:`SolutionMarkupError`).
+    links to each other point). ``glue`` gives the glued values of executed copies, so that
+    the prose shows them as the book does: a folder holding ``<stem>.glue.json`` files (the
+    book build's ``jupyter_execute/notebooks``) or executed notebooks of the same names, or a
+    mapping ``{notebook file name or stem: {name: text/plain}}``; without it (or for a
+    notebook it does not cover) every glued value is a placeholder. Returns the list of
+    written paths. Existing files of the same name are replaced; nothing else in ``outdir``
+    is touched. Nothing is written if any notebook fails (:class:`SolutionMarkupError`).
     """
     paths = _notebook_paths(source)
     links = course_links(paths)
-    results = [(p, student_notebook(nbformat.read(p, as_version=4), p.name, links, p)) for p in paths]
+    values = _glue_of(paths, glue)
+    results = [(p, student_notebook(nbformat.read(p, as_version=4), p.name, links, p, values.get(p.name)))
+               for p in paths]
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     written = []
