@@ -61,6 +61,9 @@ from pathlib import Path
 import nbformat
 import pytest
 
+#: its site checks read the built site: the file runs last and, in CI, waits for the build
+pytestmark = pytest.mark.site
+
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 SITE = ROOT / "_build" / "html"

@@ -43,6 +43,8 @@ def _execute(*sources: str) -> dict:
     matplotlib.use("Agg")
     namespace: dict = {}
     for src in (_code_cells()[0], *sources):
+        # IPython magics (the first cell's %matplotlib inline) are not Python: left out here
+        src = "\n".join("" if line.lstrip().startswith("%") else line for line in src.splitlines())
         exec(compile(src, str(NOTEBOOK), "exec"), namespace)
     return namespace
 

@@ -104,6 +104,25 @@ def add_links(app: Sphinx, pagename: str, templatename: str, context: dict[str, 
     _adjust_menu(context, student, archive)
 
 
+def _glue_data(app: Sphinx, sources: dict) -> dict:
+    """The glued values of each executed notebook (its file name -> {name: value}), so that a
+    student version shows the value the book shows where the chapter's prose glues one."""
+    from sphcourse.course.student import read_glue
+
+    config = getattr(app.env, "mystnb_config", None)
+    if config is None:                      # not built with myst-nb: placeholders
+        return {}
+    executed = Path(config.output_folder)
+    glue = {}
+    for docname, path in sources.items():
+        for suffix in (".glue.json", ".ipynb"):
+            f = executed.joinpath(*docname.split("/")).with_name(docname.split("/")[-1] + suffix)
+            if f.is_file():
+                glue[Path(path).name] = read_glue(f)
+                break
+    return glue
+
+
 def write_downloads(app: Sphinx, exc: Exception | None) -> None:
     """Write the student notebooks and their zip into ``<outdir>/_student``."""
     if exc is not None or app.builder is None or app.builder.format != "html":
@@ -115,7 +134,7 @@ def write_downloads(app: Sphinx, exc: Exception | None) -> None:
         return
     out = Path(app.outdir) / STUDENT_DIR
     try:
-        written = write_student_notebooks(out, list(sources.values()))
+        written = write_student_notebooks(out, list(sources.values()), glue=_glue_data(app, sources))
     except (SolutionMarkupError, ValueError, OSError) as err:
         logger.warning(f"student_downloads: no student notebooks written: {err}",
                        type="student_downloads", subtype="markup")
