@@ -105,10 +105,19 @@ def pages_with(needle: str) -> list[str]:
     return [rel for rel in site_pages() if needle in read_page(rel)]
 
 
-def math_pages() -> list[str]:
-    """Pages with math (Sphinx marks it with class="math"); always chapter 1."""
-    found = [rel for rel in site_pages() if re.search(r'class="math[ "]', read_page(rel))]
-    return sorted(set(found) | {CHAPTER1})
+def toc_pages() -> list[str]:
+    """Every page of the table of contents, as its built path (known before the build: CI
+    collects the tests while the book is still building)."""
+    import yaml
+
+    toc = yaml.safe_load((ROOT / "_toc.yml").read_text())
+    files = [toc["root"]] + [ch["file"] for part in toc.get("parts", []) for ch in part["chapters"]]
+    return [f"{f}.html" for f in files]
+
+
+def has_math(rel: str) -> bool:
+    """Sphinx marks math with class="math"."""
+    return re.search(r'class="math[ "]', read_page(rel)) is not None
 
 
 @pytest.fixture(scope="session")
@@ -617,9 +626,11 @@ def test_offline_assets_are_in_the_site(site):
         pytest.fail("chapter 1 does not load the local MathJax", pytrace=False)
 
 
-@pytest.mark.parametrize("rel", math_pages())
+@pytest.mark.parametrize("rel", toc_pages())
 def test_math_is_typeset_offline(site, chromium, server, rel):
     assert (site / rel).is_file(), f"{rel} was not built"
+    if rel != CHAPTER1 and not has_math(rel):
+        return                                              # a page without math: nothing to typeset
     run = rendered(chromium, server, rel)
     summary = summarise(run.dom)
     math, typeset, untypeset = (summary.math_elements, summary.mjx_containers,
@@ -750,3 +761,23 @@ def test_chapter_pages_show_every_figure_their_notebook_makes(site, notebook):
     assert executed.is_file(), f"the build left no executed copy of {notebook.name} ({executed})"
     problems = figure_problems(executed, page)
     assert not problems, f"{page.relative_to(site)}:\n  " + "\n  ".join(problems)
+
+
+#: what a tqdm progress bar leaves in a page's output: "sweep:  40%|####      | 2/5 [00:01<00:02, 1.2it/s]"
+PROGRESS_BAR = re.compile(r"\d+%\|[^|<>]{0,80}\|\s*\d+/\d+|\d+(?:\.\d+)?\s*(?:it|s)/(?:s|it)\]")
+
+
+def test_no_progress_bar_text_on_any_page(site):
+    """A run's progress bar belongs to a terminal, not to the handout (chapter 08's sweeps
+    left "sod-lab sweep: 0%|" in the page): the chapters run with their bars off."""
+    found = []
+    for rel in site_pages():
+        text = re.sub(r"<[^>]+>", " ", read_page(rel))
+        found += [f"{rel}: {m.group(0)!r}" for m in PROGRESS_BAR.finditer(text)]
+    assert not found, "progress-bar text in the pages:\n" + "\n".join(found[:20])
+
+
+def test_the_progress_bar_pattern_finds_tqdm_text():
+    assert PROGRESS_BAR.search("sod-lab sweep:  40%|####      | 2/5 [00:01<00:02,  1.20it/s]")
+    assert PROGRESS_BAR.search("sweep: 100%|##########| 5/5 [00:03<00:00, 1.5s/it]")
+    assert not PROGRESS_BAR.search("the error falls by 40% | the time grows 2/3 as fast")
