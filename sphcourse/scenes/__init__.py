@@ -83,7 +83,8 @@ SCENES = {
     "planet-evolve": SceneEntry(
         planet_evolve, "a Planet file evolved without damping (it oscillates unless relaxed)"),
     "planet-collision": SceneEntry(
-        planet_collision, "two planets from a Planet file colliding at (a multiple of) the escape speed"),
+        planet_collision, "a target and an impactor (Planet files or a generated polytrope; default: two "
+                          "copies of the relaxed Planet1035) colliding at a multiple of the escape speed"),
     "collision": SceneEntry(planet_collision, "the same as planet-collision (the lab's name for it)"),
 }
 
