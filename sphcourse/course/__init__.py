@@ -9,6 +9,8 @@
     Accuracy-against-cost sweeps with a disk cache.
 :mod:`~sphcourse.course.smooth_study`
     Where SPH converges: the sound wave's order against N and against wall time.
+:mod:`~sphcourse.course.outcome`
+    What a collision leaves: the bound remnant, the disk, escaping mass, spin and shape.
 :mod:`~sphcourse.course.hard_cases`
     The stress suite: hard runs and the numbers measured on them.
 :mod:`~sphcourse.course.plotting`, :mod:`~sphcourse.course.render`
