@@ -35,8 +35,10 @@ def pytest_collection_modifyitems(config, items):
     """Run the tests that read the built site last; mark :data:`NEEDS_JIT_FILES` ``needs_jit``.
 
     CI builds the book while the tests run (``.ci/run``): the tests marked ``site`` go to the
-    end of the order (the same on every xdist worker), so that everything else runs beside the
-    build, and each of them waits for it (:func:`pytest_runtest_setup`).
+    end of the order (the same on every xdist worker; ``--no-loadscope-reorder`` in
+    ``pyproject.toml`` keeps xdist from putting the files with many tests first), so that
+    everything else runs beside the build, and each of them waits for it
+    (:func:`pytest_runtest_setup`).
     """
     items.sort(key=lambda item: item.get_closest_marker("site") is not None)   # stable
     if not numba.config.DISABLE_JIT:
