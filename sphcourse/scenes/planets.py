@@ -258,7 +258,8 @@ def collision_scene(planet: Planet, v_rel: float | None = None, impact_parameter
     omega1, omega2 = _spins(spin_period, target_spin, impactor_spin)
     same = impactor is None
     impactor = planet if same else impactor
-    _check_planet_memory(f"scene {name!r} ({planet.n} + {impactor.n} particles)", planet.n + impactor.n,
+    count = f"2 x {planet.n}" if impactor.n == planet.n else f"{planet.n} + {impactor.n}"
+    _check_planet_memory(f"scene {name!r} ({count} particles)", planet.n + impactor.n,
                          _number("eta", eta), gravity)
     (x1, v1, M1, R1), (x2, v2, M2, R2) = _centred(planet), _centred(impactor)
     v_esc = mutual_escape_speed(M1, R1, M2, R2)
