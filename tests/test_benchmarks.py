@@ -17,6 +17,11 @@ from pathlib import Path
 
 import pytest
 
+#: the whole file runs with the tests that read the built site (last, after the build in CI):
+#: one of its tests reads the built Performance page, and xdist keeps a file's tests together;
+#: the benchmarks' parallel regions also measure best with no book build beside them
+pytestmark = pytest.mark.site
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -161,7 +166,6 @@ def test_results_md_is_rewritten_from_results_json_unchanged(tmp_path):
     assert not (tmp_path / "results.json").exists()                 # nothing measured, nothing else written
 
 
-@pytest.mark.site
 def test_built_performance_page_shows_no_development_history():
     if not BUILT_PAGE.is_file():      # checked when the test runs: CI builds the book beside the tests
         if os.environ.get("SPHCOURSE_REQUIRE_SITE") == "1":
