@@ -355,6 +355,19 @@ def _simulate(plan, folder, progress):
     return result, resume_from
 
 
+def _outcome_line(out):
+    """A collision's outcome (``summary["outcome"]``) in one line."""
+    def val(key, scale, fmt, unit):
+        return "undefined" if out[key] is None else f"{out[key] / scale:{fmt}}{unit}"
+
+    spin = "none" if out["remnant_spin_period"] is None and out["remnant_radius"] is not None \
+        else val("remnant_spin_period", 3600, ".3g", " h")
+    return (f"outcome at t = {out['t'] / 3600:.3g} h: bound {out['bound_mass_fraction']:.4f}, disk "
+            f"{out['disk_mass_fraction']:.4f}, escaping {out['escaping_mass_fraction']:.4f} of the mass; "
+            f"remnant radius {val('remnant_radius', 1e3, '.4g', ' km')}, spin period {spin}, oblateness "
+            f"{val('remnant_oblateness', 1, '.3g', '')} (summary.json: outcome)")
+
+
 def _report_run(plan, result, summary, folder):
     """What a finished run printed: steps, drift, L1 errors, and what could not be derived (stderr)."""
     print(f"{plan.scene.name}: {result.steps} steps to t = {result.t:.4g} in {result.wall_time:.3f} s; "
@@ -365,6 +378,8 @@ def _report_run(plan, result, summary, folder):
         print(f"L1 errors{where}: " + ", ".join(f"{k} {v:.3g}" for k, v in errs.items()))
     elif summary.get("l1_errors_reason"):
         print(f"L1 errors: none ({summary['l1_errors_reason']}); null in summary.json")
+    if summary.get("outcome"):
+        print(_outcome_line(summary["outcome"]))
     if summary.get("oscillation_measure_v_reason"):
         print(f"oscillation measure: undefined ({summary['oscillation_measure_v_reason']}); null in "
               "summary.json")

@@ -126,7 +126,9 @@ def bound_particles(x: ArrayLike, v: ArrayLike, m: ArrayLike, h: ArrayLike, u: A
         Masses (kg) and smoothing lengths (m), positive.
     u : array_like, shape (N,), optional
         Specific internal energy (J/kg): if given it counts as unbinding (as in
-        ``bound_mass_fraction``); default: kinetic and potential energy only.
+        ``bound_mass_fraction``), from the set bound without it (the seed's shallow
+        potential would let hot gas unbind the seed itself); default: kinetic and
+        potential energy only.
     G : float
         Newton's constant.
     method : {"auto", "brute", "tree"}
@@ -153,6 +155,17 @@ def bound_particles(x: ArrayLike, v: ArrayLike, m: ArrayLike, h: ArrayLike, u: A
     dist = np.linalg.norm(x - x[np.argmin(phi_all)], axis=1)
     bound = np.zeros(n, dtype=bool)
     bound[np.argsort(dist, kind="stable")[:n_seed]] = True
+    bound, iterations = _iterate_bound(bound, x, v, m, h, None, G, method, theta, phi_all, max_iter)
+    if u is None or not bound.any():
+        return bound, iterations
+    # the heat counted from the mechanically bound set: from the small seed, whose potential
+    # is far shallower than the body's, hot gas would unbind the seed itself and then everything
+    bound, more = _iterate_bound(bound, x, v, m, h, u, G, method, theta, phi_all, max_iter)
+    return bound, iterations + more
+
+
+def _iterate_bound(bound, x, v, m, h, u, G, method, theta, phi_all, max_iter):
+    """Iterate the energy criterion of :func:`bound_particles` from ``bound`` until it stops changing."""
     for it in range(1, int(max_iter) + 1):
         _, _, V = _centre(x, v, m, bound)
         energy = 0.5 * np.sum((v - V) ** 2, axis=1) + _potential_of(bound, x, m, h, G, method, theta, phi_all)
@@ -172,7 +185,8 @@ def _mass_radius(r, m, fraction):
 
 
 def remnant_and_disk(x: ArrayLike, v: ArrayLike, m: ArrayLike, bound: ArrayLike, G: float = G_SI,
-                     radius_fraction: float = RADIUS_FRACTION,
+                     radius_fraction: float = RADIUS_FRACTION, rho: ArrayLike | None = None,
+                     rho_surface: float | None = None,
                      max_iter: int = 100) -> tuple[np.ndarray, np.ndarray, float]:
     r"""Split the bound particles into the remnant and its disk.
 
@@ -187,7 +201,13 @@ def remnant_and_disk(x: ArrayLike, v: ArrayLike, m: ArrayLike, bound: ArrayLike,
 
         |\mathbf x_i - \mathbf X| > R \quad\text{and}\quad r_{c,i} = \frac{|\mathbf j_i|^2}{G M} > R .
 
-    Every other bound particle is the remnant. Since :math:`M`, :math:`\mathbf X`,
+    Every other bound particle is the remnant. With a density floor (``rho`` and
+    ``rho_surface`` given) :math:`R` holds ``radius_fraction`` of the mass of the remnant's
+    particles denser than ``rho_surface`` only: long after an impact the remnant still has
+    a sparse halo of bound gas falling back on eccentric orbits, which would otherwise set
+    :math:`R` (in the head-on 24-h collision of two 1035-particle planets 95 % of the
+    remnant's mass lies within 4.6 :math:`R_J` with the halo, within 1.2 :math:`R_J` with
+    the floor at the relaxed planet's outer-layer density). Since :math:`M`, :math:`\mathbf X`,
     :math:`\mathbf V` and :math:`R` depend on the split, it is iterated from the inner
     half of the bound mass (the particles within the radius holding 50 % of it,
     :func:`sphcourse.course.analysis.body_measures`) until it stops changing, so a disk
@@ -203,6 +223,10 @@ def remnant_and_disk(x: ArrayLike, v: ArrayLike, m: ArrayLike, bound: ArrayLike,
     G : float
     radius_fraction : float
         Mass fraction inside the remnant's radius, in (0, 1].
+    rho : array_like, shape (N,), optional
+        Densities (kg m⁻³), for the density floor.
+    rho_surface : float, optional
+        The density floor (kg m⁻³); both or neither of ``rho`` and ``rho_surface``.
     max_iter : int
 
     Returns
@@ -217,18 +241,34 @@ def remnant_and_disk(x: ArrayLike, v: ArrayLike, m: ArrayLike, bound: ArrayLike,
         raise ValueError(f"bound must be a boolean mask of shape {m.shape} with at least one particle")
     if not 0 < radius_fraction <= 1:
         raise ValueError(f"radius_fraction must be in (0, 1], got {radius_fraction!r}")
+    dense = _dense(m, rho, rho_surface)
     inner = body_measures({"x": x[bound]}, m[bound])
     remnant = bound & (np.linalg.norm(x - inner["com"], axis=1) <= inner["r50"])
     for _ in range(int(max_iter)):
         M, X, V = _centre(x, v, m, remnant)
         r = np.linalg.norm(x - X, axis=1)
-        R = _mass_radius(r[remnant], m[remnant], radius_fraction)
+        body = remnant & dense if (remnant & dense).any() else remnant
+        R = _mass_radius(r[body], m[body], radius_fraction)
         r_c = np.sum(np.cross(x - X, v - V) ** 2, axis=1) / (G * M)
         disk = bound & (r > R) & (r_c > R)
         if np.array_equal(bound & ~disk, remnant):
             return remnant, disk, R
         remnant = bound & ~disk
     raise RuntimeError(f"the remnant and disk still change after {max_iter} iterations")
+
+
+def _dense(m, rho, rho_surface):
+    """The particles at or above the density floor (all of them without one)."""
+    if (rho is None) != (rho_surface is None):
+        raise ValueError("give both rho and rho_surface for a density floor, or neither")
+    if rho is None:
+        return np.ones(m.shape, dtype=bool)
+    rho = np.asarray(rho, dtype=np.float64)
+    if rho.shape != m.shape:
+        raise ValueError(f"rho must have the shape of m, {m.shape}, got {rho.shape}")
+    if not (np.isfinite(rho_surface) and rho_surface > 0):
+        raise ValueError(f"rho_surface must be a positive density (kg m^-3), got {rho_surface!r}")
+    return rho >= rho_surface
 
 
 def escaping_mass(m: ArrayLike, bound: ArrayLike) -> float:
@@ -322,23 +362,28 @@ def disk_angular_momentum(x: ArrayLike, v: ArrayLike, m: ArrayLike, disk: ArrayL
 
 def outcome_measures(x: ArrayLike, v: ArrayLike, m: ArrayLike, h: ArrayLike, u: ArrayLike | None = None,
                      G: float = G_SI, method: str = "auto", theta: float = 0.5,
-                     radius_fraction: float = RADIUS_FRACTION) -> dict:
+                     radius_fraction: float = RADIUS_FRACTION, rho: ArrayLike | None = None,
+                     rho_surface: float | None = None) -> dict:
     """Every outcome measure of one state, as plain numbers (for ``summary.json``).
 
     :func:`bound_particles`, then :func:`remnant_and_disk`, :func:`spin` and
-    :func:`oblateness` of the remnant, and :func:`disk_angular_momentum`. Arguments as
-    for those functions.
+    :func:`oblateness` of the remnant's body, and :func:`disk_angular_momentum`. Arguments
+    as for those functions. The body is the remnant with a density floor (``rho``,
+    ``rho_surface``) its particles above it: not the sparse bound gas still falling back,
+    whose lever arm would dominate the moment of inertia; without a floor, all of it.
 
     Returns
     -------
     dict
         ``total_mass``, ``bound_mass``, ``remnant_mass``, ``disk_mass``, ``escaping_mass``
         (kg) and each mass over the total (``..._fraction``); ``n_remnant``, ``n_disk``,
-        ``n_escaping``; ``remnant_radius`` (m, holding ``radius_fraction`` of its mass),
-        ``remnant_r50``, ``remnant_r90`` (m); ``remnant_spin_period`` (s, inf without spin),
-        ``remnant_omega`` (rad/s), ``remnant_angular_momentum`` (its magnitude) and
-        ``remnant_angular_momentum_z``, ``remnant_moment_of_inertia`` (kg m², about the spin
-        axis), ``remnant_oblateness``; ``disk_angular_momentum`` (magnitude) and
+        ``n_escaping``; ``remnant_radius`` (m, :math:`R` of :func:`remnant_and_disk`),
+        ``remnant_r50``, ``remnant_r90`` (m, of all the remnant); ``n_body``, ``body_mass``
+        (the remnant's body); of that body ``remnant_spin_period`` (s, inf without
+        spin), ``remnant_omega`` (rad/s), ``body_angular_momentum``,
+        ``remnant_moment_of_inertia`` (kg m², about the spin axis) and
+        ``remnant_oblateness``; ``remnant_angular_momentum`` (magnitude, all the remnant) and
+        ``remnant_angular_momentum_z``; ``disk_angular_momentum`` (magnitude) and
         ``disk_angular_momentum_z`` (kg m² s⁻¹); ``iterations`` (of the energy criterion).
     """
     x, v, m, h, u = _arrays(x, v, m, h, u)
@@ -346,23 +391,30 @@ def outcome_measures(x: ArrayLike, v: ArrayLike, m: ArrayLike, h: ArrayLike, u: 
     out = {"total_mass": float(m.sum()), "bound_mass": float(m[bound].sum()),
            "escaping_mass": escaping_mass(m, bound)}
     if bound.any():
-        remnant, disk, radius = remnant_and_disk(x, v, m, bound, G=G, radius_fraction=radius_fraction)
+        remnant, disk, radius = remnant_and_disk(x, v, m, bound, G=G, radius_fraction=radius_fraction,
+                                                 rho=rho, rho_surface=rho_surface)
         body = body_measures({"x": x[remnant]}, m[remnant])
-        s = spin(x[remnant], v[remnant], m[remnant])
+        inside = remnant & _dense(m, rho, rho_surface)
+        inside = inside if inside.any() else remnant
+        s = spin(x[inside], v[inside], m[inside])
+        L_rem = spin(x[remnant], v[remnant], m[remnant])["L"]
         L_disk = disk_angular_momentum(x, v, m, disk, remnant)
-        shape = oblateness(x[remnant], m[remnant])
+        shape = oblateness(x[inside], m[inside])
     else:
-        remnant = disk = bound
+        remnant = disk = inside = bound
         radius, body, shape, L_disk = np.nan, {"r50": np.nan, "r90": np.nan}, np.nan, np.zeros(3)
         s = {"L": np.zeros(3), "moment_of_inertia": np.nan, "omega": np.nan, "period": np.nan}
+        L_rem = np.zeros(3)
     out.update(remnant_mass=float(m[remnant].sum()), disk_mass=float(m[disk].sum()))
     for k in ("bound", "remnant", "disk", "escaping"):
         out[f"{k}_mass_fraction"] = out[f"{k}_mass"] / out["total_mass"]
     out.update(n_remnant=int(remnant.sum()), n_disk=int(disk.sum()), n_escaping=int((~bound).sum()),
                remnant_radius=float(radius), remnant_r50=float(body["r50"]), remnant_r90=float(body["r90"]),
+               n_body=int(inside.sum()), body_mass=float(m[inside].sum()),
                remnant_spin_period=float(s["period"]), remnant_omega=float(s["omega"]),
-               remnant_angular_momentum=float(np.linalg.norm(s["L"])),
-               remnant_angular_momentum_z=float(s["L"][2]),
+               body_angular_momentum=float(np.linalg.norm(s["L"])),
+               remnant_angular_momentum=float(np.linalg.norm(L_rem)),
+               remnant_angular_momentum_z=float(L_rem[2]),
                remnant_moment_of_inertia=float(s["moment_of_inertia"]), remnant_oblateness=float(shape),
                disk_angular_momentum=float(np.linalg.norm(L_disk)),
                disk_angular_momentum_z=float(L_disk[2]), iterations=int(iterations))
@@ -375,8 +427,9 @@ def outcome_history(snapshots: Sequence[dict], m: ArrayLike | None = None, h: Ar
 
     Each snapshot (an entry of ``RunResult.snapshots``) needs ``t``, ``x`` and ``v``; its
     ``m``, ``h`` and ``e`` (passed as ``u``, only with ``use_internal_energy=True`` among
-    ``kwargs``) are used where it holds them, else the ``m`` and ``h`` given here. Other
-    ``kwargs`` go to :func:`outcome_measures`.
+    ``kwargs``) are used where it holds them, else the ``m`` and ``h`` given here. With
+    ``rho_surface`` each snapshot's ``rho`` sets the density floor of the remnant's radius.
+    Other ``kwargs`` go to :func:`outcome_measures`.
 
     Returns
     -------
@@ -384,7 +437,7 @@ def outcome_history(snapshots: Sequence[dict], m: ArrayLike | None = None, h: Ar
         ``t`` (s) and one array per key of :func:`outcome_measures`.
     """
     use_u = bool(kwargs.pop("use_internal_energy", False))
-    unknown = set(kwargs) - {"G", "method", "theta", "radius_fraction"}
+    unknown = set(kwargs) - {"G", "method", "theta", "radius_fraction", "rho_surface"}
     if unknown:
         raise TypeError(f"outcome_history: unknown argument(s) {sorted(unknown)}")
     rows = []
@@ -393,7 +446,11 @@ def outcome_history(snapshots: Sequence[dict], m: ArrayLike | None = None, h: Ar
         if mk is None or hk is None or (use_u and "e" not in snap):
             raise KeyError(f"snapshot {k} holds no {'m' if mk is None else 'h' if hk is None else 'e'} "
                            "and none was given")
-        rows.append(outcome_measures(snap["x"], snap["v"], mk, hk, snap["e"] if use_u else None, **kwargs))
+        if "rho_surface" in kwargs and "rho" not in snap:
+            raise KeyError(f"snapshot {k} holds no rho, which the density floor rho_surface needs")
+        rho = snap["rho"] if "rho_surface" in kwargs else None
+        rows.append(outcome_measures(snap["x"], snap["v"], mk, hk, snap["e"] if use_u else None, rho=rho,
+                                     **kwargs))
     if not rows:
         raise ValueError("outcome_history needs at least one snapshot")
     out = {key: np.array([r[key] for r in rows]) for key in rows[0]}

@@ -64,7 +64,8 @@ if TYPE_CHECKING:
     from sphcourse.solver.engine import RunResult
 
 __all__ = ["RunFolderError", "RunFolderMissing", "SavedRun", "save_run", "load_run", "find_runs",
-           "run_summary", "analyse_run", "write_run_folder", "whose_code", "run_folder_rules",
+           "run_summary", "analyse_run", "collision_outcome", "collision_outcome_history",
+           "OUTCOME_HISTORY_KEYS", "write_run_folder", "whose_code", "run_folder_rules",
            "estimate_run_bytes", "FINAL_FIELDS", "RUN_FOLDER_FILES", "RUN_MANIFESTS"]
 
 #: the fields of ``final.npz`` (those the state holds), besides the time ``t``
@@ -266,7 +267,9 @@ def analyse_run(result: RunResult, summary: dict) -> dict:
     the end of the run; None where no part of the tube is left, and ``l1_errors`` None with
     the reason in ``l1_errors_reason``) and ``comparison_window_text`` (it in words). A
     quantity that fails is None and its error is recorded in ``summary["analysis_errors"]``
-    (name -> message).
+    (name -> message). A collision (a scene with ``meta["n_target"]``) gets ``outcome``,
+    :func:`collision_outcome`: bound remnant, disk, escaping mass, spin and shape; with
+    snapshots also ``outcome_history`` (:func:`collision_outcome_history`).
 
     Parameters
     ----------
@@ -293,8 +296,58 @@ def analyse_run(result: RunResult, summary: dict) -> dict:
         summary["oscillation_measure_v"] = om["value"] if om else None
         if om and om["reason"]:
             summary["oscillation_measure_v_reason"] = om["reason"]
+    if "n_target" in result.scene.meta:        # a collision: what it leaves behind
+        summary["outcome"] = _attempt(errors, "outcome", lambda: collision_outcome(result))
+        if result.snapshots and all(k in result.snapshots[0] for k in ("x", "v", "h", "rho")):
+            summary["outcome_history"] = _attempt(errors, "outcome_history",
+                                                  lambda: collision_outcome_history(result))
     summary["analysis_errors"] = errors
     return summary
+
+
+#: the columns of ``summary["outcome_history"]``
+OUTCOME_HISTORY_KEYS = ("bound_mass_fraction", "remnant_mass_fraction", "disk_mass_fraction",
+                        "escaping_mass_fraction", "n_disk", "remnant_radius", "remnant_spin_period",
+                        "remnant_oblateness", "disk_angular_momentum_z")
+
+
+def _finite_or_none(values) -> list:
+    return [float(x) if np.isfinite(x) else None for x in np.asarray(values, dtype=float)]
+
+
+def collision_outcome_history(result: RunResult) -> dict:
+    """The outcome measures of every snapshot of a collision (``summary["outcome_history"]``).
+
+    :func:`sphcourse.course.outcome.outcome_history` with the scene's density floor, kept
+    for the columns :data:`OUTCOME_HISTORY_KEYS` and ``t`` (s), as lists (None where a value
+    is not finite: a spin period without spin).
+    """
+    from sphcourse.course.outcome import outcome_history
+
+    floor = result.scene.meta.get("rho_surface")
+    hist = outcome_history(result.snapshots, m=result.state["m"],
+                           **({"rho_surface": floor} if floor else {}))
+    return {k: _finite_or_none(hist[k]) for k in ("t", *OUTCOME_HISTORY_KEYS)}
+
+
+def collision_outcome(result: RunResult) -> dict:
+    """The outcome measures of a collision's final state, JSON-ready (for ``summary.json``).
+
+    :func:`sphcourse.course.outcome.outcome_measures` of the final positions, velocities,
+    masses and smoothing lengths (as the softening), with the density floor
+    ``meta["rho_surface"]`` of the scene where it has one; a non-finite value (the spin
+    period of a body that does not spin: inf) is None, its key listed in ``"not_finite"``,
+    and ``"t"`` is the time (s) of the state.
+    """
+    from sphcourse.course.outcome import outcome_measures
+
+    st, floor = result.state, result.scene.meta.get("rho_surface")
+    out = outcome_measures(st["x"], st["v"], st["m"], st["h"], rho=st["rho"] if floor else None,
+                           rho_surface=floor or None)
+    bad = sorted(k for k, val in out.items() if isinstance(val, float) and not np.isfinite(val))
+    out = {k: (None if k in bad else val) for k, val in out.items()}
+    out.update(t=float(result.t), rho_surface=floor, not_finite=bad)
+    return out
 
 
 def run_summary(result: RunResult, settings: dict | None = None, author: str | None = None,

@@ -31,6 +31,7 @@ from sphcourse.scenes.planets import (
     data_file,
     mutual_escape_speed,
     planet_collision,
+    planet_collision_24h,
     planet_evolve,
     planet_relax,
     planet_scene,
@@ -52,8 +53,8 @@ from sphcourse.solver.resources import MemoryGuardError, forced
 
 __all__ = ["SCENES", "SceneEntry", "get_scene", "make_scene", "shock_tube", "sod_lab", "sod_lab_inviscid",
            "sod", "SOD_LEFT", "SOD_RIGHT", "TABLE1_LEFT", "TABLE1_RIGHT", "planet_scene", "planet_relax",
-           "planet_evolve", "planet_collision", "collision_scene", "mutual_escape_speed", "shipped_planets",
-           "data_file", "MemoryGuardError", "sound_wave"]
+           "planet_evolve", "planet_collision", "planet_collision_24h", "collision_scene",
+           "mutual_escape_speed", "shipped_planets", "data_file", "MemoryGuardError", "sound_wave"]
 
 
 @dataclass(frozen=True)
@@ -86,6 +87,9 @@ SCENES = {
         planet_collision, "a target and an impactor (Planet files or a generated polytrope; default: two "
                           "copies of the relaxed Planet1035) colliding at a multiple of the escape speed"),
     "collision": SceneEntry(planet_collision, "the same as planet-collision (the lab's name for it)"),
+    "collision-24h": SceneEntry(
+        planet_collision_24h, "the manual's Fig. 8: a glancing impact of two spinning planets run to 24 h "
+                              "(tree gravity), its state kept for the outcome against time"),
 }
 
 

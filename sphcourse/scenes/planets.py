@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sphcourse.constants import JUPITER_MASS, JUPITER_RADIUS, G
+from sphcourse.constants import DAY, JUPITER_MASS, JUPITER_RADIUS, G
 from sphcourse.io.planet_file import Planet, PlanetEquilibriumWarning, measure_equilibrium, read_planet
 from sphcourse.scenes._params import _in_units, _number
 from sphcourse.scenes.initial_conditions import PLANET_CANDIDATES, make_planet, sea_count
@@ -14,10 +14,19 @@ from sphcourse.solver.engine import Particles, Scene, SceneError, TimeControl
 from sphcourse.solver.resources import check_memory
 
 __all__ = ["data_file", "planet_effects", "planet_scene", "planet_relax", "planet_evolve", "shipped_planets",
-           "mutual_escape_speed", "collision_scene", "planet_collision"]
+           "mutual_escape_speed", "collision_scene", "planet_collision", "planet_collision_24h",
+           "SURFACE_DENSITY_FRACTION"]
 
 
 # --- Project 2: planets --------------------------------------------------------------
+#: the remnant's surface (for its radius, spin and shape at the end of a collision) lies where
+#: its density has fallen to this fraction of the target's central density: for an n = 1
+#: polytrope, rho / rho_c = sin(xi) / xi = 0.01 at 99.0 % of its radius
+SURFACE_DENSITY_FRACTION = 0.01
+#: Jupiter's rotation period (s): 0.41 d = 9.84 h
+JUPITER_SPIN_PERIOD = 0.41 * DAY
+
+
 def data_file(name: str) -> str:
     """Path of a Planet file shipped with the course (``name`` relative to ``sphcourse/data``)."""
     return str(Path(__file__).resolve().parent.parent / "data" / name)
@@ -250,7 +259,9 @@ def collision_scene(planet: Planet, v_rel: float | None = None, impact_parameter
     ``spin_period`` gives both bodies the same spin, ``target_spin`` and ``impactor_spin``
     one each (not together with ``spin_period``). ``t_end`` is in units of the time to
     contact at v_rel. The target's particles come first in the scene (``meta["n_target"]``
-    of them).
+    of them). ``meta["rho_surface"]``, :data:`SURFACE_DENSITY_FRACTION` of the target's
+    largest density, is the density floor of the outcome measures' remnant radius
+    (:func:`sphcourse.course.outcome.remnant_and_disk`).
     """
     separation = _in_units("separation", separation, "(R1+R2)")
     impact_parameter = _in_units("impact_parameter", impact_parameter, "(R1+R2)", strict=False)
@@ -284,7 +295,8 @@ def collision_scene(planet: Planet, v_rel: float | None = None, impact_parameter
                        "t_contact": t_contact, "spin_period": spin_period, "n_target": planet.n,
                        "M_target": M1, "R_target": R1, "target_spin": target_spin if spin_period is None
                        else spin_period, "n_impactor": impactor.n, "M_impactor": M2, "R_impactor": R2,
-                       "impactor_spin": impactor_spin if spin_period is None else spin_period})
+                       "impactor_spin": impactor_spin if spin_period is None else spin_period,
+                       "rho_surface": SURFACE_DENSITY_FRACTION * float(planet.rho.max())})
 
 
 def _generated_impactor(target: Planet, mass_ratio: float, eta: float, gravity: object) -> Planet:
@@ -382,3 +394,41 @@ def planet_collision(file: str = "relaxed/Planet1035.dat", v_rel_over_escape: fl
                            spin_period=spin_period, t_end=t_end, cfl=cfl, gravity=gravity, theta=theta,
                            energy_form=energy_form, impactor=None if body2 is body1 else body2,
                            target_spin=target_spin, impactor_spin=impactor_spin)
+
+
+def planet_collision_24h(file: str = "relaxed/Planet1035.dat", hours: float = 24.0,
+                         impact_parameter: float = 0.5, v_rel_over_escape: float = 1.0,
+                         target_spin: float | None = JUPITER_SPIN_PERIOD,
+                         impactor_spin: float | None = JUPITER_SPIN_PERIOD, snapshot_every: int = 100,
+                         cfl: float = 0.3, theta: float = 0.5, target: str = "", impactor: str = "",
+                         mass_ratio: float = 0.0) -> Scene:
+    """The manual's Fig. 8: a glancing impact of two spinning planets, run to ``hours`` (24 h).
+
+    :func:`planet_collision` with Barnes–Hut gravity (opening angle ``theta``), adaptive
+    steps (Courant number ``cfl``) and the end time in hours of simulated time, not in
+    times to contact: by default two copies of the relaxed 1035-particle planet at the
+    mutual escape speed, ``impact_parameter`` 0.5 (R1+R2), each spinning about z with
+    Jupiter's period (9.84 h). The state (``x``, ``v``, ``h``, ``rho``, ``e``) is kept every
+    ``snapshot_every`` steps, for the outcome against time (``snapshots.npz``; the
+    summary's ``outcome`` and ``outcome_history``). ``target``, ``impactor``,
+    ``mass_ratio``, ``target_spin`` and ``impactor_spin`` as for :func:`planet_collision`.
+    The ejecta's growing smoothing lengths do not slow the neighbour search
+    (:mod:`sphcourse.solver.neighbours` sorts them into levels), and the tree's cost does
+    not depend on how far they fly.
+    """
+    from sphcourse.solver.engine import Snapshots
+
+    hours = _in_units("hours", hours, "h")
+    if isinstance(snapshot_every, bool) or not isinstance(snapshot_every, (int, np.integer)) \
+            or snapshot_every < 1:
+        raise SceneError(f"snapshot_every must be a positive number of steps, got {snapshot_every!r}")
+    scene = planet_collision(file=file, v_rel_over_escape=v_rel_over_escape,
+                             impact_parameter=impact_parameter, t_end=1.0, cfl=cfl, gravity="tree",
+                             theta=theta, target=target, impactor=impactor, mass_ratio=mass_ratio,
+                             target_spin=target_spin, impactor_spin=impactor_spin)
+    scene.name = "collision-24h"
+    scene.time.t_end = hours * 3600.0
+    scene.outputs = Snapshots(every=int(snapshot_every), fields=("x", "v", "h", "rho", "e"))
+    scene.description += f", to {hours:g} h"
+    scene.meta["hours"] = hours
+    return scene
