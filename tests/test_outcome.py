@@ -173,3 +173,42 @@ def test_bad_arguments_are_refused(planet):
         oc.bound_particles(x, v, m, 0 * h)
     with pytest.raises(ValueError, match="radius_fraction"):
         oc.remnant_and_disk(x, v, m, np.ones(len(m), bool), radius_fraction=1.5)
+
+
+def test_heat_is_counted_from_the_mechanically_bound_set(planet):
+    """u = f |phi| binds every particle for f < 1 and none for f > 1, whatever the seed's potential."""
+    x, v, m, h, M, R = planet
+    _, phi = gravity(x, m, h, method="brute")
+    for f, expect in ((0.5, len(m)), (0.9, len(m)), (1.1, 0)):
+        bound, _ = oc.bound_particles(x, v, m, h, u=f * np.abs(phi))
+        assert int(bound.sum()) == expect, f
+
+
+def test_density_floor_keeps_a_falling_halo_out_of_the_radius(planet):
+    """A sparse halo on radial orbits (bound, falling back) counts to the remnant but does not set R."""
+    x, v, m, h, M, R = planet
+    rng = np.random.default_rng(1)
+    n = 200                                  # 20 % of the mass, 2-5 R out, falling radially
+    r = R * rng.uniform(2.0, 5.0, n)
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    xh, vh = r[:, None] * d, -0.3 * np.sqrt(G * M / r)[:, None] * d
+    mh = np.full(n, 0.2 * M / n)
+    xa, va, ma, ha = _with(planet, xh, vh, mh, np.full(n, 0.5 * R))
+    rho_planet = read_planet(data_file("relaxed/Planet1035.dat")).rho
+    rho = np.r_[rho_planet, np.full(n, 1e-3 * rho_planet.max())]
+    floor = 0.01 * rho_planet.max()
+    with_floor = oc.outcome_measures(xa, va, ma, ha, rho=rho, rho_surface=floor)
+    without = oc.outcome_measures(xa, va, ma, ha)
+    alone = oc.outcome_measures(x, v, m, h)
+    for o in (with_floor, without):
+        assert o["disk_mass"] == 0.0 and o["remnant_mass"] == pytest.approx(1.2 * M, rel=1e-12)
+    # measured: R with the floor = the planet's own 95 % radius; without it 4 R and more
+    assert with_floor["remnant_radius"] == pytest.approx(alone["remnant_radius"], rel=1e-12)
+    assert without["remnant_radius"] > 3 * R
+    assert with_floor["n_body"] == len(m) and with_floor["body_mass"] == pytest.approx(M, rel=1e-12)
+    assert with_floor["remnant_oblateness"] == pytest.approx(alone["remnant_oblateness"], rel=1e-12)
+    with pytest.raises(ValueError, match="both rho and rho_surface"):
+        oc.outcome_measures(xa, va, ma, ha, rho=rho)
+    with pytest.raises(ValueError, match="rho_surface must be a positive"):
+        oc.outcome_measures(xa, va, ma, ha, rho=rho, rho_surface=-1.0)

@@ -206,9 +206,10 @@ def remnant_and_disk(x: ArrayLike, v: ArrayLike, m: ArrayLike, bound: ArrayLike,
     particles denser than ``rho_surface`` only: long after an impact the remnant still has
     a sparse halo of bound gas falling back on eccentric orbits, which would otherwise set
     :math:`R` (in the head-on 24-h collision of two 1035-particle planets 95 % of the
-    remnant's mass lies within 4.6 :math:`R_J` with the halo, within 1.2 :math:`R_J` with
-    the floor at the relaxed planet's outer-layer density). Since :math:`M`, :math:`\mathbf X`,
-    :math:`\mathbf V` and :math:`R` depend on the split, it is iterated from the inner
+    remnant's mass lies within 4.6 :math:`R_J` with the halo, 95 % of the part denser than
+    1 % of the central density within 1.7 :math:`R_J`); distances and velocities are then
+    taken about the centre of mass of those dense particles, the body. Since :math:`M`,
+    :math:`\mathbf X`, :math:`\mathbf V` and :math:`R` depend on the split, it is iterated from the inner
     half of the bound mass (the particles within the radius holding 50 % of it,
     :func:`sphcourse.course.analysis.body_measures`) until it stops changing, so a disk
     does not widen the first radius (with a first radius that held the disk, every disk
@@ -245,9 +246,10 @@ def remnant_and_disk(x: ArrayLike, v: ArrayLike, m: ArrayLike, bound: ArrayLike,
     inner = body_measures({"x": x[bound]}, m[bound])
     remnant = bound & (np.linalg.norm(x - inner["com"], axis=1) <= inner["r50"])
     for _ in range(int(max_iter)):
-        M, X, V = _centre(x, v, m, remnant)
-        r = np.linalg.norm(x - X, axis=1)
         body = remnant & dense if (remnant & dense).any() else remnant
+        M = float(m[remnant].sum())
+        _, X, V = _centre(x, v, m, body)
+        r = np.linalg.norm(x - X, axis=1)
         R = _mass_radius(r[body], m[body], radius_fraction)
         r_c = np.sum(np.cross(x - X, v - V) ** 2, axis=1) / (G * M)
         disk = bound & (r > R) & (r_c > R)
