@@ -31,7 +31,7 @@ from sphcourse.solver.gravity import gravity
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
-__all__ = ["bound_particles", "remnant_and_disk", "escaping_mass", "inertia_tensor", "spin",
+__all__ = ["bound_particles", "remnant_and_disk", "classify", "escaping_mass", "inertia_tensor", "spin",
            "oblateness", "disk_angular_momentum", "outcome_measures", "outcome_history",
            "BRUTE_MAX", "RADIUS_FRACTION"]
 
@@ -362,6 +362,37 @@ def disk_angular_momentum(x: ArrayLike, v: ArrayLike, m: ArrayLike, disk: ArrayL
     return np.cross(x[disk] - X, m[disk, None] * (v[disk] - V)).sum(axis=0)
 
 
+def classify(x: ArrayLike, v: ArrayLike, m: ArrayLike, h: ArrayLike, u: ArrayLike | None = None,
+             G: float = G_SI, method: str = "auto", theta: float = 0.5,
+             radius_fraction: float = RADIUS_FRACTION, rho: ArrayLike | None = None,
+             rho_surface: float | None = None) -> dict:
+    """Which particles are the remnant, its body, the disk, and which escape (for plots and measures).
+
+    :func:`bound_particles` and :func:`remnant_and_disk`; arguments as for
+    :func:`outcome_measures`.
+
+    Returns
+    -------
+    dict
+        Boolean masks ``bound``, ``remnant``, ``body`` (the remnant's particles above the
+        density floor; all of the remnant without one), ``disk``, ``escaping``; the remnant's
+        ``radius`` (m; NaN if nothing is bound) and ``centre`` (its body's centre of mass, m),
+        and ``iterations`` of the energy criterion.
+    """
+    x, v, m, h, u = _arrays(x, v, m, h, u)
+    bound, iterations = bound_particles(x, v, m, h, u, G=G, method=method, theta=theta)
+    none = np.zeros(m.shape, dtype=bool)
+    if not bound.any():
+        return {"bound": bound, "remnant": none, "body": none, "disk": none, "escaping": ~bound,
+                "radius": np.nan, "centre": np.full(3, np.nan), "iterations": iterations}
+    remnant, disk, radius = remnant_and_disk(x, v, m, bound, G=G, radius_fraction=radius_fraction,
+                                             rho=rho, rho_surface=rho_surface)
+    body = remnant & _dense(m, rho, rho_surface)
+    body = body if body.any() else remnant
+    return {"bound": bound, "remnant": remnant, "body": body, "disk": disk, "escaping": ~bound,
+            "radius": radius, "centre": _centre(x, v, m, body)[1], "iterations": iterations}
+
+
 def outcome_measures(x: ArrayLike, v: ArrayLike, m: ArrayLike, h: ArrayLike, u: ArrayLike | None = None,
                      G: float = G_SI, method: str = "auto", theta: float = 0.5,
                      radius_fraction: float = RADIUS_FRACTION, rho: ArrayLike | None = None,
@@ -389,22 +420,19 @@ def outcome_measures(x: ArrayLike, v: ArrayLike, m: ArrayLike, h: ArrayLike, u: 
         ``disk_angular_momentum_z`` (kg m² s⁻¹); ``iterations`` (of the energy criterion).
     """
     x, v, m, h, u = _arrays(x, v, m, h, u)
-    bound, iterations = bound_particles(x, v, m, h, u, G=G, method=method, theta=theta)
+    c = classify(x, v, m, h, u, G=G, method=method, theta=theta, radius_fraction=radius_fraction, rho=rho,
+                 rho_surface=rho_surface)
+    bound, remnant, disk, inside, radius = c["bound"], c["remnant"], c["disk"], c["body"], c["radius"]
     out = {"total_mass": float(m.sum()), "bound_mass": float(m[bound].sum()),
            "escaping_mass": escaping_mass(m, bound)}
     if bound.any():
-        remnant, disk, radius = remnant_and_disk(x, v, m, bound, G=G, radius_fraction=radius_fraction,
-                                                 rho=rho, rho_surface=rho_surface)
         body = body_measures({"x": x[remnant]}, m[remnant])
-        inside = remnant & _dense(m, rho, rho_surface)
-        inside = inside if inside.any() else remnant
         s = spin(x[inside], v[inside], m[inside])
         L_rem = spin(x[remnant], v[remnant], m[remnant])["L"]
         L_disk = disk_angular_momentum(x, v, m, disk, remnant)
         shape = oblateness(x[inside], m[inside])
     else:
-        remnant = disk = inside = bound
-        radius, body, shape, L_disk = np.nan, {"r50": np.nan, "r90": np.nan}, np.nan, np.zeros(3)
+        body, shape, L_disk = {"r50": np.nan, "r90": np.nan}, np.nan, np.zeros(3)
         s = {"L": np.zeros(3), "moment_of_inertia": np.nan, "omega": np.nan, "period": np.nan}
         L_rem = np.zeros(3)
     out.update(remnant_mass=float(m[remnant].sum()), disk_mass=float(m[disk].sum()))
@@ -419,7 +447,7 @@ def outcome_measures(x: ArrayLike, v: ArrayLike, m: ArrayLike, h: ArrayLike, u: 
                remnant_angular_momentum_z=float(L_rem[2]),
                remnant_moment_of_inertia=float(s["moment_of_inertia"]), remnant_oblateness=float(shape),
                disk_angular_momentum=float(np.linalg.norm(L_disk)),
-               disk_angular_momentum_z=float(L_disk[2]), iterations=int(iterations))
+               disk_angular_momentum_z=float(L_disk[2]), iterations=int(c["iterations"]))
     return out
 
 

@@ -14,7 +14,7 @@ if TYPE_CHECKING:
 
     from sphcourse.solver.engine import RunResult
 
-__all__ = ["plot_profiles"]
+__all__ = ["plot_profiles", "plot_outcome_view"]
 
 LABELS = {
     "rho": r"density $\rho$ (kg m$^{-1}$)",
@@ -178,3 +178,61 @@ def plot_collision_geometry(M: float, R: float, v_rel: float, impact_parameter: 
     ax.set_title(f"b = {impact_parameter:.2f} (R1+R2), v = {v_rel / 1e3:.1f} km/s"
                  + ("" if contact else " — no contact"), fontsize=9)
     return ax
+
+
+def plot_outcome_view(state: dict, classes: dict, half_width: float, length_unit: float = 1.0,
+                      length_label: str = "m", resolution: int = 200, axes: Sequence[Axes] | None = None,
+                      title: str | None = None) -> tuple:
+    """The manual's Fig. 8 view: column density face-on (along z) and edge-on (along y).
+
+    The remnant's radius is drawn as a circle about its body's centre in both views and
+    the disk particles as dots, from ``classes``
+    (:func:`sphcourse.course.outcome.classify` of the same state).
+
+    Parameters
+    ----------
+    state : dict
+        ``x`` (N, 3) in m, ``m`` (kg), ``h`` (m).
+    classes : dict
+        The masks, ``radius`` and ``centre`` of :func:`sphcourse.course.outcome.classify`.
+    half_width : float
+        Half the side of each image (m), about the body's centre.
+    length_unit, length_label : float, str
+        Axis unit (e.g. ``JUPITER_RADIUS, "$R_J$"``).
+    resolution : int
+        Pixels along each side.
+    axes : two Axes, optional
+    title : str, optional
+
+    Returns
+    -------
+    tuple of Image
+        The face-on and the edge-on column density (kg m⁻²).
+    """
+    import matplotlib.pyplot as plt
+
+    from sphcourse.course.render import column_density, plot_image
+
+    if axes is None:
+        _, axes = plt.subplots(1, 2, figsize=(10, 4.2))
+    x, c = np.asarray(state["x"], dtype=float), np.asarray(classes["centre"], dtype=float)
+    images = []
+    for ax, (los, (a, b)) in zip(axes, (("z", (0, 1)), ("y", (0, 2))), strict=True):
+        ext = (c[a] - half_width, c[a] + half_width, c[b] - half_width, c[b] + half_width)
+        img = column_density(x, state["m"], state["h"], axis=los, extent=ext, resolution=resolution)
+        vmax = float(img.data.max()) if img.data.max() > 0 else 1.0
+        plot_image(img, ax, length_unit, length_label, vmin=1e-4 * vmax, vmax=vmax,
+                   title=f"{'face-on' if los == 'z' else 'edge-on'} (line of sight {los})")
+        if np.isfinite(classes["radius"]):
+            ax.add_patch(plt.Circle((c[a] / length_unit, c[b] / length_unit), classes["radius"] / length_unit,
+                                    fill=False, ls="--", color="w", lw=1.2, label="remnant radius R"))
+        d = np.asarray(classes["disk"], dtype=bool)
+        ax.plot(x[d, a] / length_unit, x[d, b] / length_unit, ".", ms=3, color="c",
+                label=f"disk particles ({int(d.sum())})")
+        ax.set_xlim(ext[0] / length_unit, ext[1] / length_unit)
+        ax.set_ylim(ext[2] / length_unit, ext[3] / length_unit)
+        images.append(img)
+    axes[0].legend(loc="upper right", fontsize=8, framealpha=0.6)
+    if title:
+        axes[0].figure.suptitle(title)
+    return tuple(images)

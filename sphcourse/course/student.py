@@ -53,7 +53,8 @@ from pathlib import Path
 import nbformat
 
 __all__ = ["strip_solutions", "student_notebook", "to_plain_markdown", "course_links", "CourseLinks",
-           "write_student_notebooks", "write_student_zip", "benchmark_result", "SolutionMarkupError",
+           "write_student_notebooks", "write_student_zip", "benchmark_result", "benchmark_state",
+           "SolutionMarkupError",
            "STUDENT_FOLDER", "TEMPLATE_TAG", "NoNotebooksError", "read_glue", "GlueValues"]
 
 _START = re.compile(r"^\s*(`{3,}|:{3,})\s*\{solution-start\}\s*(\S*)")
@@ -674,3 +675,29 @@ def benchmark_result(name: str) -> dict:
             f"benchmarks/, next to the sphcourse package; install the course from its folder "
             f"(pip install -e .) or measure it there with `python -m benchmarks.{name}`")
     return json.loads(path.read_text(encoding="utf-8"))
+
+
+def benchmark_state(name: str) -> dict:
+    """A particle state a course benchmark stored (``benchmarks/outcome_states/<name>.npz``).
+
+    The 24-h collisions of chapter 11 (``equal``, ``unequal``), written by
+    ``python -m benchmarks.outcome_study --book``: a dict of arrays ``x``, ``v`` (N, 3),
+    ``m``, ``h``, ``rho``, ``e`` (SI) and the time ``t`` (s, a float).
+
+    Raises
+    ------
+    FileNotFoundError
+        If the course folder holds no such state (see :func:`benchmark_result`).
+    """
+    if not re.fullmatch(r"[\w-]+", name):
+        raise ValueError(f"a stored state's name is a plain word like 'equal', got {name!r}")
+    path = _COURSE_ROOT / "benchmarks" / "outcome_states" / f"{name}.npz"
+    if not path.is_file():
+        raise FileNotFoundError(f"no stored state {path}: `python -m benchmarks.outcome_study --book` in the "
+                                "course folder writes it")
+    import numpy as np
+
+    with np.load(path) as data:
+        out = {k: data[k] for k in data.files}
+    out["t"] = float(out["t"])
+    return out

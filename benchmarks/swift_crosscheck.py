@@ -1,0 +1,187 @@
+"""The course's planets against SWIFT: ``python -m benchmarks.swift_crosscheck --swift PATH``.
+
+Exports two scenes with :mod:`sphcourse.io.swift`, runs a SWIFT binary on them (planetary
+hydro, cubic spline, gamma = 2, configured as ``swift_commands`` prints; no MPI), reads
+the snapshots back and compares them, at SWIFT's snapshot times, with the course's own run
+of the same scene:
+
+* ``planet``: the shipped relaxed 1035-particle planet left alone for 5 dynamical times
+  (``planet-evolve``): its mass radii r50 and r90, its peak density;
+* ``collision``: the default head-on collision of two copies of it (``planet-collision``,
+  to 3 times the time to contact, 2816 s): bound mass, peak density, energies.
+
+Each SWIFT run is repeated with a second softening length, to measure (not guess) what
+sets the differences: SWIFT softens gravity with one Plummer-equivalent length for every
+particle (by default the export's 5/7 of the median h), the course with each particle's own
+h (Eqn. 11), which is smaller than the median in the dense centre. The ``central`` runs use
+5/7 of the smallest h. The peak density is also recomputed with the course's own density
+estimator on SWIFT's positions (``rho_course_estimator``), which separates the structure
+(where the particles are) from the density estimate (the h definition and kernel sums).
+
+Results go to ``benchmarks/swift_crosscheck.json`` with their provenance (the SWIFT
+binary's version output, configure line, date, machine); runs are made in ``--work``
+(default ``benchmarks/_swift_work``, not in git). Without ``--swift`` the command says
+so and exits with 0: CI does not run SWIFT.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+from sphcourse import __version__
+from sphcourse.course.analysis import body_measures
+from sphcourse.course.outcome import outcome_measures
+from sphcourse.io.swift import read_swift_snapshot, swift_commands, swift_parameter_file, write_swift_ics
+from sphcourse.scenes import make_scene
+from sphcourse.solver.engine import Snapshots, run
+from sphcourse.solver.gravity import gravity
+
+HERE = Path(__file__).resolve().parent
+#: each case: scene name, settings, snapshots over the run
+CASES = {"planet": ("planet-evolve", {"file": "relaxed/Planet1035.dat", "t_end": 5.0}, 10),
+         "collision": ("planet-collision", {}, 10)}
+SOFTENINGS = ("median", "central")
+
+
+def _density_course(x, m, h_guess):
+    """The course's density (Eqn. 2 with h solved per particle, Eqn. 10, eta = 1.2) of given positions."""
+    from sphcourse.solver.effects.density import density_and_h
+    from sphcourse.solver.kernels import get_kernel
+
+    rho, _, _ = density_and_h(np.ascontiguousarray(x), m, h_guess, get_kernel("cubic"), 3, eta=1.2)
+    return rho
+
+
+def _measures(state, m):
+    """What is compared: mass radii, peak density (both estimators), energies, bound mass."""
+    x, v, h, e = (np.asarray(state[k], dtype=float) for k in ("x", "v", "h", "e"))
+    body = body_measures({"x": x}, m)
+    _, phi = gravity(x, m, h, method="brute")
+    rho_c = _density_course(x, m, h)
+    out = outcome_measures(x, v, m, h)
+    return {"t": float(state["t"]), "r50": float(body["r50"]), "r90": float(body["r90"]),
+            "rho_max": float(np.max(state["rho"])), "rho_course_estimator_max": float(rho_c.max()),
+            "E_kinetic": float(0.5 * np.sum(m * np.sum(v**2, axis=1))), "E_internal": float(np.sum(m * e)),
+            "E_potential": float(0.5 * np.sum(m * phi)), "bound_mass_fraction": out["bound_mass_fraction"],
+            "median_h": float(np.median(h)), "min_h": float(h.min())}
+
+
+def _course(scene, times):
+    """The course's run of ``scene``, every step kept; its measures at the step nearest each time."""
+    scene.outputs = Snapshots(every=1, fields=("x", "v", "h", "rho", "e"))
+    t0 = time.perf_counter()
+    res = run(scene)
+    wall = time.perf_counter() - t0
+    ts = np.array([s["t"] for s in res.snapshots])
+    m = res.state["m"]
+    rows = [_measures(res.snapshots[int(np.argmin(np.abs(ts - t)))], m) for t in times]
+    return {"wall_time_s": wall, "steps": res.steps, "energy_drift": res.energy_drift(), "at": rows}
+
+
+def _swift(binary, scene, folder, softening, n_snap, threads):
+    """Export ``scene``, run SWIFT on it in ``folder``; its measures at each snapshot."""
+    if folder.exists():
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True)
+    ics = write_swift_ics(scene, folder / f"{scene.name}.hdf5", swift_gamma=2.0)
+    soft = {"median": 5 / 7 * ics.median_h, "central": 5 / 7 * float(np.min(scene.particles.fields["h"]))}
+    swift_parameter_file(ics, folder / f"{scene.name}.yml", scene=scene, n_snapshots=n_snap,
+                         softening=soft[softening], swift=binary, threads=threads)
+    cmd = swift_commands(ics, f"{scene.name}.yml", threads=threads, swift=binary)["run"]
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, shell=True, cwd=folder, capture_output=True, text=True, timeout=3600)
+    wall = time.perf_counter() - t0
+    (folder / "swift.log").write_text(proc.stdout + proc.stderr)
+    if proc.returncode != 0:
+        raise RuntimeError(f"SWIFT failed ({proc.returncode}) in {folder}; see swift.log:\n"
+                           f"{proc.stderr[-2000:]}")
+    snaps = sorted(folder.glob(f"{scene.name}_[0-9][0-9][0-9][0-9].hdf5"))
+    m = None
+    rows = []
+    for path in snaps:
+        s = read_swift_snapshot(path, shift=ics.shift)
+        m = s["m"] if m is None else m
+        rows.append(_measures(s, m))
+    return {"wall_time_s": wall, "softening_m": soft[softening], "command": cmd, "at": rows}
+
+
+def _compare(course, swift):
+    """Relative differences SWIFT / course - 1 at each time, for the compared quantities."""
+    keys = ("r50", "r90", "rho_max", "rho_course_estimator_max", "bound_mass_fraction")
+    out = {k: [b[k] / a[k] - 1.0 for a, b in zip(course["at"], swift["at"], strict=True)] for k in keys}
+    for k in ("E_kinetic", "E_internal", "E_potential"):
+        scale = [abs(a["E_kinetic"]) + abs(a["E_internal"]) + abs(a["E_potential"]) for a in course["at"]]
+        out[k] = [(b[k] - a[k]) / s for a, b, s in zip(course["at"], swift["at"], scale, strict=True)]
+    return out
+
+
+def _provenance(binary):
+    ver = subprocess.run([binary, "--help"], capture_output=True, text=True, timeout=60)
+    lines = (ver.stdout + ver.stderr).splitlines()
+    first = next((ln for ln in lines if "Version" in ln or "version" in ln), "")
+    config = Path(binary).resolve().parent.parent / "config.log"
+    line = ""
+    if config.exists():
+        line = next((ln.strip() for ln in config.read_text(errors="replace").splitlines()
+                     if ln.strip().startswith("$ ./configure")), "")
+    git = subprocess.run(["git", "-C", str(Path(binary).resolve().parent), "log", "-1",
+                          "--format=%H %cs"], capture_output=True, text=True)
+    return {"binary": str(binary), "version_line": first.strip(), "configure": line,
+            "swift_commit": git.stdout.strip() or None}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.swift_crosscheck",
+                                 description=__doc__.splitlines()[0])
+    ap.add_argument("--swift", type=Path, help="the SWIFT binary (configured as the module says)")
+    ap.add_argument("--work", type=Path, default=HERE / "_swift_work")
+    ap.add_argument("--threads", type=int, default=os.cpu_count() or 2)
+    ap.add_argument("--out", type=Path, default=HERE / "swift_crosscheck.json")
+    args = ap.parse_args(argv)
+    if args.swift is None:
+        print("swift_crosscheck: skipped, no SWIFT binary given (--swift PATH); the committed result is "
+              f"{args.out.name}")
+        return 0
+    if not (args.swift.is_file() and os.access(args.swift, os.X_OK)):
+        raise SystemExit(f"swift_crosscheck: {args.swift} is not an executable file")
+    args.work.mkdir(parents=True, exist_ok=True)
+    if shutil.disk_usage(args.work).free < 2 * 1024**3:
+        raise SystemExit(f"swift_crosscheck: less than 2 GB free in {args.work}")
+    result = {"command": "python -m benchmarks.swift_crosscheck " + " ".join(argv or sys.argv[1:]),
+              "date": datetime.now(timezone.utc).isoformat(timespec="seconds"), "sphcourse": __version__,
+              "swift": _provenance(args.swift),
+              "machine": {"node": platform.node(), "cpus": os.cpu_count(),
+                          "python": platform.python_version()},
+              "cases": {}}
+    for name, (scene_name, settings, n_snap) in CASES.items():
+        runs = {}
+        for soft in SOFTENINGS:
+            print(f"{name}: SWIFT, softening {soft}", file=sys.stderr)
+            runs[soft] = _swift(args.swift, make_scene(scene_name, **settings), args.work / f"{name}_{soft}",
+                                soft, n_snap, args.threads)
+        times = [row["t"] for row in runs["median"]["at"]]
+        print(f"{name}: the course's run", file=sys.stderr)
+        course = _course(make_scene(scene_name, **settings), times)
+        result["cases"][name] = {"scene": scene_name, "settings": settings, "course": course, "swift": runs,
+                                 "relative_difference": {s: _compare(course, runs[s]) for s in SOFTENINGS}}
+        args.out.write_text(json.dumps(result, indent=1, default=float) + "\n")      # each case kept at once
+    for name, case in result["cases"].items():
+        for soft, d in case["relative_difference"].items():
+            print(f"{name:9s} {soft:7s}: r90 {d['r90'][-1]:+.3f}, peak density {d['rho_max'][-1]:+.3f} "
+                  f"(course estimator on SWIFT's positions {d['rho_course_estimator_max'][-1]:+.3f}), "
+                  f"bound {d['bound_mass_fraction'][-1]:+.4f} at the end")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
