@@ -224,6 +224,7 @@ def main(argv=None):
     names = [f"n{int(n)}" for n in args.n.split(",") if n.strip()]
     names += ["equal", "unequal"] if args.book else []
     _preflight(args.work, names)
+    code = _git("rev-parse", "HEAD"), bool(_git("status", "--porcelain", "--", "sphcourse", "benchmarks"))
     result = json.loads(result_file.read_text()) if result_file.exists() else {"runs": {}}
     if result.get("hours", args.hours) != args.hours:
         raise SystemExit(f"outcome_study: {result_file} holds runs to {result['hours']} h, "
@@ -241,8 +242,7 @@ def main(argv=None):
             _save_state(args.out, name, res)
         record["date"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
         result["runs"][name] = record
-        record["commit"], record["uncommitted_changes"] = _git("rev-parse", "HEAD"), bool(
-            _git("status", "--porcelain", "--", "sphcourse", "benchmarks"))
+        record["commit"], record["uncommitted_changes"] = code     # the code this process imported
         result.update(command="python -m benchmarks.outcome_study " + " ".join(argv or sys.argv[1:]),
                       sphcourse=__version__, hours=args.hours,
                       machine={"node": platform.node(), "cpus": os.cpu_count(),
