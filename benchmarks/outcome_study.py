@@ -224,7 +224,8 @@ def main(argv=None):
     names = [f"n{int(n)}" for n in args.n.split(",") if n.strip()]
     names += ["equal", "unequal"] if args.book else []
     _preflight(args.work, names)
-    code = _git("rev-parse", "HEAD"), bool(_git("status", "--porcelain", "--", "sphcourse", "benchmarks"))
+    code = _git("rev-parse", "HEAD"), bool(_git("status", "--porcelain", "--untracked-files=no", "--",
+                                                              "sphcourse", "benchmarks"))
     result = json.loads(result_file.read_text()) if result_file.exists() else {"runs": {}}
     if result.get("hours", args.hours) != args.hours:
         raise SystemExit(f"outcome_study: {result_file} holds runs to {result['hours']} h, "
