@@ -29,6 +29,7 @@ import argparse
 import json
 import os
 import platform
+import shlex
 import shutil
 import subprocess
 import sys
@@ -224,6 +225,8 @@ def main(argv=None):
     names = [f"n{int(n)}" for n in args.n.split(",") if n.strip()]
     names += ["equal", "unequal"] if args.book else []
     _preflight(args.work, names)
+    given = sys.argv[1:] if argv is None else argv
+    command = shlex.join(["python", "-m", "benchmarks.outcome_study", *given])
     code = _git("rev-parse", "HEAD"), bool(_git("status", "--porcelain", "--untracked-files=no", "--",
                                                               "sphcourse", "benchmarks"))
     result = json.loads(result_file.read_text()) if result_file.exists() else {"runs": {}}
@@ -244,16 +247,18 @@ def main(argv=None):
         record["date"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
         result["runs"][name] = record
         record["commit"], record["uncommitted_changes"] = code     # the code this process imported
-        result.update(command="python -m benchmarks.outcome_study " + " ".join(argv or sys.argv[1:]),
-                      sphcourse=__version__, hours=args.hours,
+        record["command"] = command
+        result.update(sphcourse=__version__, hours=args.hours,
                       machine={"node": platform.node(), "cpus": os.cpu_count(),
                                "python": platform.python_version(),
                                "numba_threads": int(__import__("numba").config.NUMBA_NUM_THREADS)})
         result_file.write_text(json.dumps(result, indent=1, default=float) + "\n")     # each run kept at once
     table = _table(result)
+    commands = sorted({r.get("command", "python -m benchmarks.outcome_study")
+                       for r in result["runs"].values()})
     (args.out / "outcome_study.md").write_text(
-        f"Measured by `{result.get('command', 'python -m benchmarks.outcome_study')}` "
-        f"({result.get('machine', {}).get('cpus')} CPUs):\n\n{table}\n")
+        "Measured by " + " and ".join(f"`{c}`" for c in commands) +
+        f" ({result.get('machine', {}).get('cpus')} CPUs):\n\n{table}\n")
     print(table)
     return 0
 
