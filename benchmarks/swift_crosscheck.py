@@ -10,8 +10,10 @@ of the same scene:
 * ``collision``: the default head-on collision of two copies of it (``planet-collision``,
   to 3 times the time to contact, 2816 s): bound mass, peak density, energies.
 
-Each SWIFT run is repeated with a second softening length, to measure (not guess) what
-sets the differences: SWIFT softens gravity with one Plummer-equivalent length for every
+Each SWIFT run is repeated with a second softening length, and the course's run is
+repeated with SWIFT's softening (one length for every pair, ``self_gravity``'s
+``softening``, at the same central potential), to measure (not guess) what sets the
+differences: SWIFT softens gravity with one Plummer-equivalent length for every
 particle (by default the export's 5/7 of the median h), the course with each particle's own
 h (Eqn. 11), which is smaller than the median in the dense centre. The ``central`` runs use
 5/7 of the smallest h. The peak density is also recomputed with the course's own density
@@ -86,6 +88,16 @@ def _course(scene, times):
     m = res.state["m"]
     rows = [_measures(res.snapshots[int(np.argmin(np.abs(ts - t)))], m) for t in times]
     return {"wall_time_s": wall, "steps": res.steps, "energy_drift": res.energy_drift(), "at": rows}
+
+
+def _softened(scene, h_s):
+    """``scene`` with every pair's gravity softened with the one length ``h_s`` (as in SWIFT)."""
+    from sphcourse.solver.effects.gravity import SelfGravity
+    from sphcourse.solver.effects.student import replace_effects
+
+    grav = next(e for e in scene.effects if e.name == "self_gravity")
+    return replace_effects(scene, {"self_gravity": SelfGravity(method=grav.method, theta=grav.theta,
+                                                                softening=h_s)})
 
 
 def _swift(binary, scene, folder, softening, n_snap, threads):
@@ -172,14 +184,29 @@ def main(argv=None):
         times = [row["t"] for row in runs["median"]["at"]]
         print(f"{name}: the course's run", file=sys.stderr)
         course = _course(make_scene(scene_name, **settings), times)
-        result["cases"][name] = {"scene": scene_name, "settings": settings, "course": course, "swift": runs,
-                                 "relative_difference": {s: _compare(course, runs[s]) for s in SOFTENINGS}}
+        softened = {}
+        for soft in SOFTENINGS:          # the course with SWIFT's one softening length: what is left?
+            print(f"{name}: the course's run, softened as SWIFT's {soft} run", file=sys.stderr)
+            h_s = 7.0 / 5.0 * runs[soft]["softening_m"]       # the same central potential as Plummer eps
+            softened[soft] = _course(_softened(make_scene(scene_name, **settings), h_s), times)
+            softened[soft]["softening_h_m"] = h_s
+        result["cases"][name] = {
+            "scene": scene_name, "settings": settings, "course": course, "swift": runs,
+            "course_softened_as_swift": softened,
+            "relative_difference": {s: _compare(course, runs[s]) for s in SOFTENINGS},
+            "relative_difference_same_softening": {s: _compare(softened[s], runs[s]) for s in SOFTENINGS},
+            "course_softened_vs_course": {s: _compare(course, softened[s]) for s in SOFTENINGS}}
         args.out.write_text(json.dumps(result, indent=1, default=float) + "\n")      # each case kept at once
     for name, case in result["cases"].items():
-        for soft, d in case["relative_difference"].items():
-            print(f"{name:9s} {soft:7s}: r90 {d['r90'][-1]:+.3f}, peak density {d['rho_max'][-1]:+.3f} "
-                  f"(course estimator on SWIFT's positions {d['rho_course_estimator_max'][-1]:+.3f}), "
-                  f"bound {d['bound_mass_fraction'][-1]:+.4f} at the end")
+        for soft in SOFTENINGS:
+            for label, key in (("course", "relative_difference"),
+                               ("course softened as SWIFT", "relative_difference_same_softening")):
+                d = case[key][soft]
+                print(f"{name:9s} SWIFT {soft:7s} vs {label:25s}: largest |difference| r50 "
+                      f"{max(map(abs, d['r50'])):.3f}, peak density {max(map(abs, d['rho_max'])):.3f} "
+                      f"(course estimator on SWIFT's positions "
+                      f"{max(map(abs, d['rho_course_estimator_max'])):.3f}), "
+                      f"bound {d['bound_mass_fraction'][-1]:+.4f} at the end")
     return 0
 
 

@@ -39,3 +39,26 @@ def test_gravity_scene_fields():
     scene, _ = two_body(n_orbits=1, steps_per_orbit=10)
     res = run(scene)
     assert set(res.state) == {"x", "v", "m", "h", "phi", "dvdt"}
+
+
+def test_one_softening_length_for_every_particle():
+    """softening=h_s softens every pair with h_s, whatever each particle's own h (as SWIFT does)."""
+    from sphcourse.solver.gravity import gravity
+
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(40, 3)) * 1e7
+    m = rng.uniform(1.0, 2.0, 40) * 1e24
+    h = rng.uniform(0.5, 3.0, 40) * 1e6
+    h_s = 2.5e6
+    scene = Scene("softened", Particles(x=x, v=np.zeros_like(x), m=m, h=h),
+                  [("self_gravity", {"softening": h_s})], TimeControl(dt=1.0, n_steps=1))
+    res = run(scene)
+    _, phi_fixed = gravity(x, m, np.full(40, h_s))
+    _, phi_own = gravity(x, m, h)
+    # the potential of the initial positions (the state's phi is that of the last evaluation)
+    assert res.history["E_potential"][0] == pytest.approx(0.5 * np.sum(m * phi_fixed), rel=1e-12)
+    assert abs(0.5 * np.sum(m * phi_own) / (0.5 * np.sum(m * phi_fixed)) - 1) > 1e-3
+    assert np.array_equal(res.state["h"], h)                # the particles' own h untouched
+    with pytest.raises(Exception, match="softening"):
+        Scene("bad", Particles(x=x, m=m, h=h), [("self_gravity", {"softening": -1.0})],
+              TimeControl(dt=1.0, n_steps=1))

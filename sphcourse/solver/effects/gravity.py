@@ -1,6 +1,8 @@
 r"""Self-gravity as an effect: the manual's softened Eqns. (11)–(12), brute force or a tree."""
 from __future__ import annotations
 
+import numpy as np
+
 from sphcourse.constants import G
 from sphcourse.solver.effects.base import Context, Effect, Param
 
@@ -13,7 +15,11 @@ class SelfGravity(Effect):
     ask for it. The effect needs no SPH neighbour list, so an N-body scene (gravity
     without pressure) builds none. It also provides the potential :math:`\Phi_i`
     (J/kg), which the engine adds to the energy diagnostics as
-    :math:`E_\mathrm{pot} = \frac12\sum_i m_i \Phi_i`.
+    :math:`E_\mathrm{pot} = \frac12\sum_i m_i \Phi_i`. With ``softening`` :math:`h_s > 0`
+    every pair is softened with the one length :math:`h_s` instead of the particles' own
+    :math:`h` (the kernel's softening reaching to :math:`2h_s`), as N-body codes such as
+    SWIFT soften (a Plummer-equivalent :math:`\epsilon` has the same central potential at
+    :math:`h_s = 7\epsilon/5`).
     """
 
     name = "self_gravity"
@@ -28,13 +34,16 @@ class SelfGravity(Effect):
         "method": Param(str, "brute", lambda s: s in ("brute", "tree"),
                         "must be 'brute' or 'tree'", "how the sum over pairs is done"),
         "theta": Param(float, 0.5, lambda t: t >= 0, "must be >= 0", "tree opening angle"),
+        "softening": Param(float, 0.0, lambda e: e >= 0, "must be >= 0",
+                           "one softening length h_s (m) for every particle; 0: each particle's own h"),
     }
 
     def compute(self, state: dict, nbrs: object, ctx: Context) -> None:
         """Add the gravitational acceleration into ``dvdt`` and write the potential ``phi``."""
         from sphcourse.solver.gravity import gravity
 
-        acc, phi = gravity(state["x"], state["m"], state["h"], G=self.G, method=self.method,
+        h = state["h"] if self.softening == 0.0 else np.full_like(state["h"], self.softening)
+        acc, phi = gravity(state["x"], state["m"], h, G=self.G, method=self.method,
                            theta=self.theta, potential=True)
         state["dvdt"] += acc
         state["phi"][:] = phi
