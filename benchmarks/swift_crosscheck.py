@@ -141,9 +141,10 @@ def _provenance(binary):
     ver = subprocess.run([binary, "--help"], capture_output=True, text=True, timeout=60)
     lines = (ver.stdout + ver.stderr).splitlines()
     first = next((ln for ln in lines if "Version" in ln or "version" in ln), "")
-    config = Path(binary).resolve().parent.parent / "config.log"
+    here = Path(binary).resolve().parent          # the build folder (swift) or its examples/ etc.
+    config = next((d / "config.log" for d in (here, here.parent) if (d / "config.log").exists()), None)
     line = ""
-    if config.exists():
+    if config is not None:
         line = next((ln.strip() for ln in config.read_text(errors="replace").splitlines()
                      if ln.strip().startswith("$ ./configure")), "")
     git = subprocess.run(["git", "-C", str(Path(binary).resolve().parent), "log", "-1",

@@ -182,7 +182,7 @@ def plot_collision_geometry(M: float, R: float, v_rel: float, impact_parameter: 
 
 def plot_outcome_view(state: dict, classes: dict, half_width: float, length_unit: float = 1.0,
                       length_label: str = "m", resolution: int = 200, axes: Sequence[Axes] | None = None,
-                      title: str | None = None) -> tuple:
+                      title: str | None = None, dynamic_range: float = 1e-4) -> tuple:
     """The manual's Fig. 8 view: column density face-on (along z) and edge-on (along y).
 
     The remnant's radius is drawn as a circle about its body's centre in both views and
@@ -203,6 +203,8 @@ def plot_outcome_view(state: dict, classes: dict, half_width: float, length_unit
         Pixels along each side.
     axes : two Axes, optional
     title : str, optional
+    dynamic_range : float
+        The colour scale's lowest value over its highest (log scale).
 
     Returns
     -------
@@ -221,7 +223,7 @@ def plot_outcome_view(state: dict, classes: dict, half_width: float, length_unit
         ext = (c[a] - half_width, c[a] + half_width, c[b] - half_width, c[b] + half_width)
         img = column_density(x, state["m"], state["h"], axis=los, extent=ext, resolution=resolution)
         vmax = float(img.data.max()) if img.data.max() > 0 else 1.0
-        plot_image(img, ax, length_unit, length_label, vmin=1e-4 * vmax, vmax=vmax,
+        plot_image(img, ax, length_unit, length_label, vmin=dynamic_range * vmax, vmax=vmax,
                    title=f"{'face-on' if los == 'z' else 'edge-on'} (line of sight {los})")
         if np.isfinite(classes["radius"]):
             ax.add_patch(plt.Circle((c[a] / length_unit, c[b] / length_unit), classes["radius"] / length_unit,
