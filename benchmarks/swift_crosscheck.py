@@ -127,6 +127,86 @@ def _swift(binary, scene, folder, softening, n_snap, threads):
     return {"wall_time_s": wall, "softening_m": soft[softening], "command": cmd, "at": rows}
 
 
+def _minimal_sph_pressure(x, m, h, rho, P):
+    r"""Pressure acceleration of 'minimal' SPH with grad-h terms (Price 2012; SWIFT's planetary scheme).
+
+    :math:`\mathbf a_i = -\sum_j m_j [f_i P_i/\rho_i^2 \nabla_i W(r_{ij}, h_i) + f_j P_j/\rho_j^2
+    \nabla_i W(r_{ij}, h_j)]` with :math:`f_i = [1 + h_i/(3\rho_i)\,\partial\rho_i/\partial h_i]^{-1}`,
+    all pairs with numpy (the course's own force averages :math:`h_{ij}` in one kernel, Eqn. 7).
+    """
+    from sphcourse.solver.kernels import get_kernel
+
+    K = get_kernel("cubic")
+    dx = x[:, None, :] - x[None, :, :]
+    r = np.sqrt(np.sum(dx**2, axis=-1))
+    hi, hj = h[:, None], h[None, :]
+    dWi = K.dWdr_numpy(r, hi, 3)
+    drho_dh = np.sum(m[None, :] * (-(3.0 / hi) * K.W_numpy(r, hi, 3) - (r / hi) * dWi), axis=1)
+    f = 1.0 / (1.0 + h / (3.0 * rho) * drho_dh)
+    safe = np.where(r > 0, r, 1.0)
+    Fi = np.where(r > 0, dWi / safe, 0.0)
+    Fj = np.where(r > 0, K.dWdr_numpy(r, hj, 3) / safe, 0.0)
+    A = (f * P / rho**2)[:, None] * Fi + (f * P / rho**2)[None, :] * Fj
+    return -np.einsum("j,ij,ijc->ic", m, A, dx), f
+
+
+def _force_balance(scene):
+    """The relaxed planet's radial force balance under the course's pressure force and under minimal SPH's.
+
+    Returns the mass-weighted mean and the median over particles of
+    (pressure + gravity acceleration) . r_hat / |gravity| for each, and the grad-h factors f.
+    """
+    from sphcourse.solver.effects.density import density_and_h
+    from sphcourse.solver.kernels import get_kernel
+    from sphcourse.solver.naive import accelerations
+
+    p = scene.particles.fields
+    x, m, v, e = (np.asarray(p[k], dtype=float) for k in ("x", "m", "v", "e"))
+    rho, h, _ = density_and_h(np.ascontiguousarray(x), m, p["h"], get_kernel("cubic"), 3, eta=1.2)
+    P = (2.0 - 1.0) * rho * e                       # the planets' ideal gas, gamma = 2
+    g, _ = gravity(x, m, h, method="brute")
+    rv = x - (m[:, None] * x).sum(axis=0) / m.sum()
+    rhat = rv / np.linalg.norm(rv, axis=1)[:, None]
+    g_r = np.abs(np.sum(g * rhat, axis=1))
+    a_course, _ = accelerations(x, v, m, h, rho, P, kernel="cubic", viscosity=False)
+    a_min, f = _minimal_sph_pressure(x, m, h, rho, P)
+    out = {"grad_h_factor_f": {"min": float(f.min()), "median": float(np.median(f)), "max": float(f.max())}}
+    for name, a in (("course_mean_h", a_course), ("minimal_sph_grad_h", a_min)):
+        res = np.sum((a + g) * rhat, axis=1) / g_r
+        out[name] = {"mass_weighted_residual": float(np.sum(m * res) / m.sum()), "median_residual":
+                     float(np.median(res))}
+    return out
+
+
+def _potential_check(folder, scene):
+    """SWIFT's gravitational potential of the initial state against the course's, particle by particle."""
+    path = next(iter(sorted(folder.glob(f"{scene.name}_0000.hdf5"))))
+    snap = read_swift_snapshot(path)
+    order = np.argsort(snap.ids)
+    p = scene.particles.fields
+    x, m = np.asarray(p["x"], dtype=float), np.asarray(p["m"], dtype=float)
+    _, phi = gravity(x, m, np.asarray(p["h"], dtype=float), method="brute")
+    ratio = snap["phi"][order] / phi
+    r = np.linalg.norm(x - (m[:, None] * x).sum(axis=0) / m.sum(), axis=1)
+    inner = r < np.percentile(r, 10)
+    return {"phi_swift_over_course_median": float(np.median(ratio)),
+            "phi_swift_over_course_inner10pct_median": float(np.median(ratio[inner])),
+            "phi_swift_over_course_range": [float(ratio.min()), float(ratio.max())]}
+
+
+def _hydro_scheme(folder, scene):
+    """SWIFT's own description of its SPH scheme (the snapshot's HydroScheme group)."""
+    import h5py
+
+    path = next(iter(sorted(folder.glob(f"{scene.name}_0000.hdf5"))))
+    with h5py.File(path, "r") as f:
+        attrs = dict(f["HydroScheme"].attrs)
+    keep = ("Scheme", "Viscosity Model", "Alpha viscosity", "Beta viscosity", "Kernel function",
+            "Kernel target N_ngb", "Kernel eta", "CFL parameter")
+    return {k: (attrs[k].decode() if isinstance(attrs[k], bytes) else float(np.ravel(attrs[k])[0]))
+            for k in keep if k in attrs}
+
+
 def _compare(course, swift):
     """Relative differences SWIFT / course - 1 at each time, for the compared quantities."""
     keys = ("r50", "r90", "rho_max", "rho_course_estimator_max", "bound_mass_fraction")
@@ -177,6 +257,9 @@ def main(argv=None):
                           "python": platform.python_version()},
               "cases": {}}
     for name, (scene_name, settings, n_snap) in CASES.items():
+        def fresh(scene_name=scene_name, settings=settings):
+            return make_scene(scene_name, **settings)
+
         runs = {}
         for soft in SOFTENINGS:
             print(f"{name}: SWIFT, softening {soft}", file=sys.stderr)
@@ -193,10 +276,14 @@ def main(argv=None):
             softened[soft]["softening_h_m"] = h_s
         result["cases"][name] = {
             "scene": scene_name, "settings": settings, "course": course, "swift": runs,
+            "swift_hydro_scheme": _hydro_scheme(args.work / f"{name}_median", fresh()),
+            "potential_at_start": {s: _potential_check(args.work / f"{name}_{s}", fresh()) for s in SOFTENINGS},
             "course_softened_as_swift": softened,
             "relative_difference": {s: _compare(course, runs[s]) for s in SOFTENINGS},
             "relative_difference_same_softening": {s: _compare(softened[s], runs[s]) for s in SOFTENINGS},
             "course_softened_vs_course": {s: _compare(course, softened[s]) for s in SOFTENINGS}}
+        if name == "planet":
+            result["cases"][name]["force_balance_at_start"] = _force_balance(fresh())
         args.out.write_text(json.dumps(result, indent=1, default=float) + "\n")      # each case kept at once
     for name, case in result["cases"].items():
         for soft in SOFTENINGS:
