@@ -277,7 +277,8 @@ def main(argv=None):
         result["cases"][name] = {
             "scene": scene_name, "settings": settings, "course": course, "swift": runs,
             "swift_hydro_scheme": _hydro_scheme(args.work / f"{name}_median", fresh()),
-            "potential_at_start": {s: _potential_check(args.work / f"{name}_{s}", fresh()) for s in SOFTENINGS},
+            "potential_at_start": {s: _potential_check(args.work / f"{name}_{s}", fresh())
+                                   for s in SOFTENINGS},
             "course_softened_as_swift": softened,
             "relative_difference": {s: _compare(course, runs[s]) for s in SOFTENINGS},
             "relative_difference_same_softening": {s: _compare(softened[s], runs[s]) for s in SOFTENINGS},
