@@ -233,6 +233,7 @@ def main(argv=None):
     if result.get("hours", args.hours) != args.hours:
         raise SystemExit(f"outcome_study: {result_file} holds runs to {result['hours']} h, "
                          f"not {args.hours} h")
+    mine = {}                                   # the runs this process finished
     for k, name in enumerate(names, 1):
         if name in result["runs"] and name not in args.redo:
             print(f"[{k}/{len(names)}] {name}: done before, kept (--redo {name} to run it again)",
@@ -245,7 +246,10 @@ def main(argv=None):
         if res is not None:
             _save_state(args.out, name, res)
         record["date"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
-        result["runs"][name] = record
+        mine[name] = record
+        if result_file.exists():          # another study process may have finished runs meanwhile
+            result["runs"] = json.loads(result_file.read_text())["runs"]
+        result["runs"].update(mine)
         record["commit"], record["uncommitted_changes"] = code     # the code this process imported
         record["command"] = command
         result.update(sphcourse=__version__, hours=args.hours,

@@ -31,7 +31,8 @@ from sphcourse.solver.gravity import gravity
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
-__all__ = ["bound_particles", "remnant_and_disk", "classify", "escaping_mass", "inertia_tensor", "spin",
+__all__ = ["bound_particles", "remnant_and_disk", "classify", "set_potential", "escaping_mass",
+           "inertia_tensor", "spin",
            "oblateness", "disk_angular_momentum", "outcome_measures", "outcome_history",
            "BRUTE_MAX", "RADIUS_FRACTION"]
 
@@ -88,6 +89,33 @@ def _potential_of(members, x, m, h, G, method, theta, phi_all):
         elif sign < 0:
             phi[part] = phi_all[part]
     return phi
+
+
+def set_potential(x: ArrayLike, m: ArrayLike, h: ArrayLike, members: ArrayLike,
+                  G: float = G_SI) -> np.ndarray:
+    r"""The softened potential (J/kg) of the ``members`` alone, at every particle (direct sum).
+
+    :math:`\Phi_B(\mathbf x_i)` of Eqns. (11)–(12) summed over the particles :math:`j \in B`,
+    :math:`j \ne i`, with the softening of both :math:`h_i` and :math:`h_j`: what the energy
+    criterion of :func:`bound_particles` needs (the helper of chapter 11's step).
+
+    Parameters
+    ----------
+    x : array_like, shape (N, 3)
+    m, h : array_like, shape (N,)
+    members : array_like of bool, shape (N,)
+    G : float
+
+    Returns
+    -------
+    numpy.ndarray, shape (N,)
+    """
+    x, _, m, h, _ = _arrays(x, np.zeros_like(np.asarray(x, dtype=float)), m, h)
+    members = np.asarray(members, dtype=bool)
+    if members.shape != m.shape:
+        raise ValueError(f"members must be a boolean mask of shape {m.shape}, got {members.shape}")
+    _, phi_all = gravity(x, m, h, G=G, method="brute")
+    return _potential_of(members, x, m, h, G, "brute", 0.5, phi_all)
 
 
 def _centre(x, v, m, sel):

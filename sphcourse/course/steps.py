@@ -191,6 +191,13 @@ def angular_momentum(m, r, T):
     return rotational_angular_momentum(m, r, T)
 
 
+def bound_mass(x, v, m, h):
+    """The bound set by the iterative energy criterion (:func:`sphcourse.course.outcome.bound_particles`)."""
+    from sphcourse.course.outcome import bound_particles
+
+    return bound_particles(x, v, m, h, method="brute")[0]
+
+
 # --------------------------------------------------------------------------- the registry
 @dataclass(frozen=True)
 class Step:
@@ -286,6 +293,8 @@ STEPS: dict[str, Step] = dict([
           collision_setup, checks.check_collision_setup),
     _step("angular_momentum", "11_planetary_collisions", "L(m, r, T)",
           "Eqn. 13 for the Fig. 5 table", angular_momentum, checks.check_angular_momentum),
+    _step("bound_mass", "11_planetary_collisions", "bound_mass(x, v, m, h) -> bound",
+          "the bound mass by the iterative energy criterion", bound_mass, checks.check_bound_mass),
 ])
 
 

@@ -67,7 +67,8 @@ Project 2
     ``check_planet_io(read, write)`` — Planet files in the manual's format;
     ``check_relaxation(damping, stop)`` — the damping term and the stopping rule;
     ``check_collision_setup(setup)`` — centre-of-mass frame, mutual escape speed, impact
-    parameter, spin; ``check_angular_momentum(L)`` — Eqn. 13 and the Fig. 5 table.
+    parameter, spin; ``check_angular_momentum(L)`` — Eqn. 13 and the Fig. 5 table;
+    ``check_bound_mass(bound_mass)`` — the bound mass by the iterative energy criterion.
 
 :mod:`sphcourse.course.steps` lists the steps with their checks and the library's versions,
 and :func:`~sphcourse.course.steps.use_yours` is how a chapter picks yours or the library's.
@@ -83,6 +84,7 @@ from sphcourse.course.checks.integrator import check_integrator_step
 from sphcourse.course.checks.kernels import check_kernel
 from sphcourse.course.checks.l1 import check_l1_error
 from sphcourse.course.checks.lattice3d import check_density_3d, check_forces_3d, check_lattice_3d
+from sphcourse.course.checks.outcome import check_bound_mass
 from sphcourse.course.checks.pairs import check_pairs
 from sphcourse.course.checks.planet_io import check_planet_io
 from sphcourse.course.checks.relaxation import check_relaxation
@@ -92,4 +94,4 @@ __all__ = ["CheckReport", "Finding", "check_kernel", "check_kernel_gradient", "c
            "check_density", "SURFACE",
            "check_pairs", "check_eos", "check_forces", "check_integrator_step", "check_density_3d",
            "check_forces_3d", "check_lattice_3d", "check_gravity", "check_planet_io", "check_relaxation",
-           "check_collision_setup", "check_angular_momentum", "check_l1_error"]
+           "check_collision_setup", "check_angular_momentum", "check_l1_error", "check_bound_mass"]
