@@ -86,7 +86,7 @@ def _stage(name, scene, folder, every):
     spent_file = folder / "wall_so_far.json"
     spent = json.loads(spent_file.read_text())["s"] if spent_file.exists() else 0.0
     resume = latest_checkpoint(folder)
-    t0 = time.perf_counter()
+    t0, cpu0, load0 = time.perf_counter(), time.process_time(), os.getloadavg()[0]
     bar = _bar(scene, name)
 
     def progress(step, t):
@@ -102,6 +102,10 @@ def _stage(name, scene, folder, every):
     L = np.asarray(hist["angular_momentum"])
     p = np.asarray(hist["momentum"])
     info = {"steps": res.steps, "t_end": res.t, "wall_time_s": spent + time.perf_counter() - t0,
+            # the CPU time of this part (all threads) and the machine's load when it began and ended:
+            # a wall time measured while other work ran is longer than the machine alone would take
+            "cpu_time_s_this_part": time.process_time() - cpu0,
+            "load_average_1min": [load0, os.getloadavg()[0]],
             "resumed": resume is not None, "stopped_by": res.stopped_by, "energy_drift": res.energy_drift(),
             "dt_limited_by": res.dt_limited_by,
             "momentum_change": float(np.max(np.linalg.norm(p - p[0], axis=1))),
