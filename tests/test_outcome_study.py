@@ -1,4 +1,4 @@
-"""The 24-h outcome study (benchmarks/outcome_study.py) and its committed result; the SWIFT cross-check's skip.
+"""The 24-h outcome study (benchmarks/outcome_study.py), its committed result; the SWIFT cross-check's skip.
 
 A tiny study (planets of 234 particles, 0.2 h) runs here in seconds; the committed
 ``benchmarks/outcome_study.json`` is checked for what chapter 11 reads from it, and its
@@ -37,7 +37,8 @@ def test_a_tiny_study_runs_keeps_its_runs_and_continues(tmp_path, capsys):
     assert outcome_study.main(args) == 0                       # a finished run is not run again
     assert "n150: done before, kept" in capsys.readouterr().err
     with pytest.raises(SystemExit, match="holds runs to 0.2 h, not 1.0 h"):
-        outcome_study.main(["--n", "150", "--hours", "1", "--work", str(tmp_path / "work"), "--out", str(tmp_path)])
+        outcome_study.main(["--n", "150", "--hours", "1", "--work", str(tmp_path / "work"),
+                            "--out", str(tmp_path)])
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +59,8 @@ def test_the_committed_study_has_what_chapter_11_reads(study):
             pytest.approx(1.0, abs=1e-12)
         assert len(r["outcome_history"]["t"]) >= 10 and r["uncommitted_changes"] is False
     unequal = study["runs"]["unequal"]
-    assert unequal["n_impactor"] < unequal["n_target"] and unequal["mass_ratio"] == pytest.approx(0.5, rel=1e-12)
+    assert unequal["n_impactor"] < unequal["n_target"]
+    assert unequal["mass_ratio"] == pytest.approx(0.5, rel=1e-12)
 
 
 @pytest.mark.parametrize("name", ["equal", "unequal"])
@@ -68,7 +70,8 @@ def test_the_stored_final_states_give_the_stored_outcome(study, name):
     st = benchmark_state(name)
     run = study["runs"][name]
     assert st["t"] == pytest.approx(86400.0) and st["m"].size == run["particles"]
-    again = outcome_measures(st["x"], st["v"], st["m"], st["h"], rho=st["rho"], rho_surface=run["rho_surface"])
+    again = outcome_measures(st["x"], st["v"], st["m"], st["h"], rho=st["rho"],
+                             rho_surface=run["rho_surface"])
     for key in ("n_remnant", "n_disk", "n_escaping", "iterations"):
         assert again[key] == run["outcome"][key], key
     for key in ("disk_mass_fraction", "remnant_radius", "remnant_oblateness"):

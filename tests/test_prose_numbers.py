@@ -107,7 +107,8 @@ ALLOWED: dict[str, list[tuple[str, str]]] = {
     ],
     "11_planetary_collisions": [
         ("total energy within 1 %", "the tolerance of tests/test_collision.py"),
-        ("the radius that holds 95 % of the mass", "the definition of the remnant's radius (RADIUS_FRACTION)"),
+        ("the radius that holds 95 % of the mass",
+         "the definition of the remnant's radius (RADIUS_FRACTION)"),
         ("denser than a floor of 1 % of the planet's central density",
          "the definition of the density floor (SURFACE_DENSITY_FRACTION)"),
         ("falls to 1 % at 99 % of its radius", "exact arithmetic: sin(xi)/xi = 0.01 at xi = 0.990 pi"),
