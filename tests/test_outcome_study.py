@@ -5,15 +5,19 @@ A tiny study (planets of 234 particles, 0.2 h) runs here in seconds; the committ
 stored final states for giving back the stored outcome.
 """
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from benchmarks import outcome_study, swift_crosscheck
 from sphcourse.course.outcome import outcome_measures
 
 ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:            # the benchmarks live beside the package, not in it
+    sys.path.insert(0, str(ROOT))
+from benchmarks import outcome_study, swift_crosscheck  # noqa: E402
+
 STUDY = ROOT / "benchmarks" / "outcome_study.json"
 
 
