@@ -113,7 +113,8 @@ ALLOWED: dict[str, list[tuple[str, str]]] = {
          "the definition of the density floor (SURFACE_DENSITY_FRACTION)"),
         ("falls to 1 % at 99 % of its radius", "exact arithmetic: sin(xi)/xi = 0.01 at xi = 0.990 pi"),
         ("energy lies within 5 % of zero", "the check's margin (checks.outcome.MARGIN), a tolerance"),
-        ("a precision of 10 % needs 100 disk particles", "a target the text sets, and exact arithmetic on it"),
+        ("a precision of 10 % needs 100 disk particles",
+         "a target the text sets, and exact arithmetic on it"),
     ],
     "12_hard_cases": [
         ("a pressure ratio of 10", "the scene's set-up"),
