@@ -13,12 +13,30 @@ ones listed before it:
 6. :mod:`sphcourse.course` — checks for students' code, analysis, studies, figures;
 7. :mod:`sphcourse.__main__` — the command line.
 
-``tests/test_architecture.py`` fails when a package imports one above it.
+``tests/test_architecture.py`` fails when a package imports one above it. The
+names at the top (``KERNELS``, ``find_pairs``, ...) are imported when first used.
 """
-from sphcourse.solver.kernels import KERNELS, Kernel, get_kernel, smoothing_length
-from sphcourse.solver.neighbours import SEARCHES, Pairs, find_pairs
-
 __version__ = "0.1.0"
 
-__all__ = ["KERNELS", "Kernel", "get_kernel", "smoothing_length",
-           "SEARCHES", "Pairs", "find_pairs", "__version__"]
+#: the names the package offers at its top, and the modules that define them: imported on
+#: first use (PEP 562), so ``python -m sphcourse list`` starts without numpy and numba
+_LAZY = {"KERNELS": "sphcourse.solver.kernels", "Kernel": "sphcourse.solver.kernels",
+         "get_kernel": "sphcourse.solver.kernels", "smoothing_length": "sphcourse.solver.kernels",
+         "SEARCHES": "sphcourse.solver.neighbours", "Pairs": "sphcourse.solver.neighbours",
+         "find_pairs": "sphcourse.solver.neighbours"}
+
+__all__ = [*_LAZY, "__version__"]
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'sphcourse' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted({*globals(), *_LAZY})

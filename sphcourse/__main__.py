@@ -4,11 +4,14 @@ Commands
 --------
 list
     Print every built-in scene with a one-line description.
-run SCENE [--set name=value ...] --output DIR [--overwrite] [--checkpoint-every K] [--progress] [--force]
+run SCENE [--set name=value ...] --output DIR [--overwrite] [--checkpoint-every K] [--progress] [--plot]
+        [--force]
     Run a scene; write the run folder DIR (:mod:`sphcourse.course.run_folder`):
-    DIR/final.npz, DIR/summary.json, DIR/history.csv (energies, momentum and angular
-    momentum at every step) and DIR/profiles.png (3-D: also DIR/PlanetNNNN.dat; a
-    scene that keeps snapshots, e.g. ``--set snapshot_every=2``: also DIR/snapshots.npz).
+    DIR/final.npz, DIR/summary.json and DIR/history.csv (energies, momentum and angular
+    momentum at every step); with --plot also DIR/profiles.png (3-D: also
+    DIR/PlanetNNNN.dat; a scene that keeps snapshots, e.g. ``--set snapshot_every=2``:
+    also DIR/snapshots.npz). The figure is drawn on request because matplotlib takes
+    longer to load than the manual's whole shock-tube run.
     The data (final state, history, summary) are written first; what is derived from
     them (L1 errors, oscillation measure, profiles.png, the Planet file) afterwards, and a
     failure there is reported on stderr and in summary.json's ``analysis_errors``, with
@@ -390,10 +393,10 @@ def _report_run(plan, result, summary, folder):
 
 
 def _cmd_run(args):
-    import matplotlib
+    if args.plot:
+        import matplotlib
 
-    matplotlib.use("Agg")
-
+        matplotlib.use("Agg")
     from sphcourse.course.run_folder import (
         estimate_run_bytes,
         run_folder_rules,
@@ -416,7 +419,7 @@ def _cmd_run(args):
         summary = run_summary(result, settings=plan.settings, analysis=False)
         if resume_from is not None:
             summary["resumed_from"] = resume_from.name
-        write_run_folder(folder, result, summary)
+        write_run_folder(folder, result, summary, plot=args.plot)
         _report_folder(folder, opening=False)
         _report_run(plan, result, summary, folder)
     return 0
@@ -641,6 +644,8 @@ def _add_run_parser(sub):
                    help="continue an interrupted run from its last checkpoint in DIR")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="show a progress bar with an ETA on stderr (default: when stderr is a terminal)")
+    p.add_argument("--plot", action="store_true",
+                   help="also draw DIR/profiles.png (matplotlib: longer than the shock tube's whole run)")
     p.set_defaults(func=_cmd_run)
 
 
@@ -723,7 +728,7 @@ def main(argv: list[str] | None = None) -> int:
     """
     parser = build_parser()
     args = parser.parse_args(argv)
-    from sphcourse.solver.engine import SimulationUnstable
+    from sphcourse.solver.errors import SimulationUnstable
 
     try:
         return args.func(args)

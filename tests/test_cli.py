@@ -24,7 +24,7 @@ def test_list_names_every_scene_with_a_description():
 
 def test_run_sod_lab_writes_results(tmp_path):
     out = tmp_path / "out"
-    res = cli("run", "sod-lab", "--output", str(out))
+    res = cli("run", "sod-lab", "--output", str(out), "--plot")
     assert res.returncode == 0, res.stderr
     assert sorted(p.name for p in out.iterdir()) == ["final.npz", "history.csv", "profiles.png",
                                                     "summary.json"]
@@ -45,6 +45,14 @@ def test_run_sod_lab_writes_results(tmp_path):
     assert s["l1_errors"]["rho"] <= 0.02
     assert abs(s["diagnostics"]["energy_drift_relative"]) < 1e-3
     assert (out / "profiles.png").stat().st_size > 20000
+
+
+def test_run_without_plot_writes_the_data_alone(tmp_path):
+    out = tmp_path / "out"
+    res = cli("run", "sod-lab", "--set", "n_steps=2", "--output", str(out))
+    assert res.returncode == 0, res.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["final.npz", "history.csv", "summary.json"]
+    assert "profiles.png" not in res.stdout
 
 
 def test_set_overrides_parameters(tmp_path):
@@ -98,7 +106,7 @@ def test_run_planet_relax_writes_the_settled_planet(tmp_path):
     res = cli("run", "planet-relax", "--set", "stop_after=0.5", "--output", str(out))
     assert res.returncode == 0, res.stderr
     assert sorted(p.name for p in out.iterdir()) == ["Planet1035.dat", "final.npz", "history.csv",
-                                                    "profiles.png", "summary.json"]
+                                                    "summary.json"]          # no figure without --plot
     s = json.loads((out / "summary.json").read_text())
     assert s["stopped_by"].startswith("E_kin / |E_pot|")
     assert [e["name"] for e in s["scene"]["effects"]][-2:] == ["self_gravity", "damping"]

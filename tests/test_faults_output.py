@@ -177,7 +177,8 @@ def test_overwrite_replaces_a_previous_run_only_never_foreign_files(tmp_path, re
     res = cli("run", "sod-lab", "--set", "n_steps=3", "--output", out, "--overwrite")
     assert res.returncode == 0, res.stderr
     assert json.loads((out / "summary.json").read_text())["steps"] == 3
-    assert "removed the previous run's final.npz, history.csv, profiles.png, summary.json" in res.stderr
+    assert "removed the previous run's final.npz, history.csv, summary.json" in res.stderr
+    assert not (out / "profiles.png").exists()          # drawn only with --plot
 
 
 def test_a_folder_without_a_runs_manifest_is_not_overwritten(tmp_path, monkeypatch, capsys):
@@ -277,7 +278,7 @@ engine.save_checkpoint = save_checkpoint
 @needs_jit
 def test_files_added_to_the_folder_during_the_run_are_kept(tmp_path):
     out = tmp_path / "out"
-    res = cli("run", "sod-lab", "--set", "n_steps=6", "--output", out, "--checkpoint-every", "2",
+    res = cli("run", "sod-lab", "--set", "n_steps=6", "--output", out, "--checkpoint-every", "2", "--plot",
               patch=ADD_FILES_MID_RUN)
     assert res.returncode == 0, res.stderr
     assert (out / "notes.txt").read_text() == "added during the run\n"
@@ -480,7 +481,7 @@ def test_kill_9_during_the_final_write_of_a_plain_run_then_a_new_run(tmp_path, m
     assert main(["run", "sod-lab", *FAST, "--output", str(out)]) == 2
     assert "files of a previous run (final.npz)" in capsys.readouterr().err           # recognised
     assert not list(out.glob(SCRATCH_PREFIX + "*")) and not legacy.exists()      # debris removed
-    res = cli("run", "sod-lab", *FAST, "--output", out, "--overwrite")
+    res = cli("run", "sod-lab", *FAST, "--output", out, "--overwrite", "--plot")
     assert res.returncode == 0, res.stderr
     assert sorted(p.name for p in out.iterdir()) == ["final.npz", "history.csv", "profiles.png",
                                                     "summary.json"]
@@ -521,7 +522,7 @@ def test_debris_is_recognised_only_when_it_is_sphcourses(tmp_path):
 @needs_jit
 def test_a_run_whose_exact_solution_goes_flat_exits_0_with_its_data_and_a_null_measure(tmp_path):
     out = tmp_path / "late"
-    res = cli("run", "sod-lab", "--set", "cfl=0.3", "--set", "t_end=1.5", "--output", out)
+    res = cli("run", "sod-lab", "--set", "cfl=0.3", "--set", "t_end=1.5", "--output", out, "--plot")
     assert res.returncode == 0, res.stderr
     s = json.loads((out / "summary.json").read_text())
     assert s["t_final"] == pytest.approx(1.5) and s["analysis_errors"] == {}
@@ -547,7 +548,7 @@ analysis.l1_errors = boom
 @needs_jit
 def test_a_failing_analysis_is_recorded_and_the_data_are_kept(tmp_path):
     out = tmp_path / "out"
-    res = cli("run", "sod-lab", *FAST, "--output", out, patch=FAIL_ANALYSIS)
+    res = cli("run", "sod-lab", *FAST, "--output", out, "--plot", patch=FAIL_ANALYSIS)
     assert res.returncode == 0, res.stderr
     s = load_run(out).summary
     assert s["analysis_errors"] == {"l1_errors": "RuntimeError: boom", "profiles.png": "RuntimeError: boom"}

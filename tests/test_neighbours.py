@@ -229,3 +229,39 @@ def test_two_level_search_with_a_smooth_tail_of_h(gather):
     ref = neighbour_lists(x, h, 2.0, "kdtree", gather)
     assert np.array_equal(cell.offsets, ref.offsets)
     assert as_list_sets(cell) == as_list_sets(ref)
+
+
+@pytest.mark.parametrize("dim", [1, 2, 3])
+@pytest.mark.parametrize("gather", [False, True])
+@pytest.mark.parametrize("spread", ["one h", "h within 1.5x", "a few large h"])
+def test_small_search_gives_the_parallel_search_lists_entry_for_entry(dim, gather, spread):
+    """Below SMALL_SEARCH_N the one-call search must give the same lists in the same order
+    (the pair sums run in list order, so any other order would change results' round-off)."""
+    from sphcourse.solver.neighbours import (
+        SMALL_SEARCH_N,
+        _cell_lists,
+        _cell_search,
+        _h_cut,
+        _small_cell_lists,
+        _two_level_lists,
+        index_type,
+    )
+
+    rng = np.random.default_rng(dim + 10 * gather)
+    for n in (2, 3, 57, 400, SMALL_SEARCH_N - 1):
+        x = rng.random((n, dim))
+        h = 1.5 * n ** (-1 / dim) * np.ones(n)
+        if spread == "h within 1.5x":
+            h *= rng.uniform(1.0, 1.45, n)
+        elif spread == "a few large h":
+            h[rng.choice(n, max(1, n // 50), replace=False)] *= 4.0
+        got = _cell_search(x, h, 2.0, gather)
+        cut = _h_cut(h, dim)
+        want = (_cell_lists(x, h, 2.0, max(64, 2 * n), gather) if cut is None
+                else _two_level_lists(x, h, 2.0, gather, cut))
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+        assert got[1].dtype == want[1].dtype == index_type(n)
+        if cut is None:
+            one, off, idx = _small_cell_lists(x, h, 2.0, max(64, 2 * n), gather,
+                                              np.empty(0, index_type(n)), True)
+            assert one and np.array_equal(off, want[0]) and np.array_equal(idx, want[1])

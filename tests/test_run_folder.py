@@ -37,8 +37,8 @@ def short_runs(tmp_path_factory):
     library = run(make_scene("sod-lab", **SHORT))
     density = student_effect(naive.density, needs=("x", "m", "h"), provides="rho")
     mine = run(replace_effects(make_scene("sod-lab-inviscid", **SHORT), {"density_summation": density}))
-    save_run(library, base / "viscous")
-    save_run(mine, base / "mine", author="A. Student")
+    save_run(library, base / "viscous", plot=True)
+    save_run(mine, base / "mine", author="A. Student", plot=True)
     return base, library, mine
 
 
@@ -88,7 +88,7 @@ def test_the_command_line_writes_the_same_format(short_runs, tmp_path):
     base, _, _ = short_runs
     out = tmp_path / "cli"
     res = subprocess.run([sys.executable, "-m", "sphcourse", "run", "sod-lab", "--set", "n_steps=4",
-                          "--set", "snapshot_every=2", "--output", str(out)],
+                          "--set", "snapshot_every=2", "--output", str(out), "--plot"],
                          capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert res.returncode == 0, res.stderr
     assert sorted(p.name for p in out.iterdir()) == RUN_FILES
@@ -115,7 +115,8 @@ def test_save_run_refuses_what_it_cannot_save(short_runs, tmp_path):
         save_run(library, tmp_path / "c", overwrite=True)           # not a previous run's folder
     assert (tmp_path / "c" / "notes.txt").read_text() == "mine"
     save_run(library, tmp_path / "d")
-    save_run(library, tmp_path / "d", overwrite=True)               # a previous run's: replaced
+    assert "profiles.png" not in {p.name for p in (tmp_path / "d").iterdir()}   # drawn on request
+    save_run(library, tmp_path / "d", overwrite=True, plot=True)    # a previous run's: replaced
     assert sorted(p.name for p in (tmp_path / "d").iterdir()) == RUN_FILES
     assert not list(tmp_path.glob(".*"))                     # no temporary folder left behind
 

@@ -15,7 +15,9 @@ A run folder holds
   analysis loses nothing), ``code`` (whose code the effects are: :func:`whose_code`),
   and ``settings`` and ``author`` where they are known;
 * ``history.csv``: energies, mass, momentum and angular momentum at every step;
-* ``profiles.png``: the final profiles (1-D) or the density against radius (3-D);
+* ``profiles.png``, when asked for (``run --plot``, ``save_run(..., plot=True)``): the final
+  profiles (1-D) or the density against radius (3-D). Drawing it imports matplotlib and
+  takes longer than the manual's whole shock-tube run, so it is written on request;
 * ``snapshots.npz``, when the run kept snapshots (a scene's ``outputs``, e.g.
   ``--set snapshot_every=2`` for the shock tubes): their times ``t`` and each field
   stacked, one row per snapshot;
@@ -413,15 +415,15 @@ def _write_data(tmp: Path, result: RunResult, summary: dict) -> None:
     _write_summary(tmp / "summary.json", summary)
 
 
-def _derived_files(result: RunResult) -> list:
-    """(file name, writer) of the files drawn or derived from a run's data."""
-    import matplotlib.pyplot as plt
-
-    from sphcourse.course.plotting import plot_profiles, plot_radial
-
+def _derived_files(result: RunResult, plot: bool) -> list:
+    """(file name, writer) of the files drawn (``plot``) or derived from a run's data."""
     scene, st = result.scene, result.state
 
     def profiles(tmp):
+        import matplotlib.pyplot as plt
+
+        from sphcourse.course.plotting import plot_profiles, plot_radial
+
         fig = plot_profiles(result) if scene.particles.dim == 1 else plot_radial(result)
         try:
             fig.savefig(tmp / "profiles.png", dpi=120)
@@ -435,13 +437,13 @@ def _derived_files(result: RunResult) -> list:
                      tmp / f"Planet{scene.particles.n}.dat",
                      comment=f"sphcourse run {scene.name} at t = {result.t:.6g} s")
 
-    out = [("profiles.png", profiles)]
+    out = [("profiles.png", profiles)] if plot else []
     if scene.particles.dim == 3 and "p" in st:
         out.append((f"Planet{scene.particles.n}.dat", planet))
     return out
 
 
-def _write_phases(folder: OutputFolder, result: RunResult, summary: dict) -> Path:
+def _write_phases(folder: OutputFolder, result: RunResult, summary: dict, plot: bool) -> Path:
     """The data first (moved in, ``summary.json`` last), then the derived files and the full summary."""
     scratch = folder.scratch()
     _write_data(scratch, result, summary)
@@ -450,7 +452,7 @@ def _write_phases(folder: OutputFolder, result: RunResult, summary: dict) -> Pat
         analyse_run(result, summary)
     errors = summary.setdefault("analysis_errors", {})
     scratch = folder.scratch()
-    for name, write in _derived_files(result):
+    for name, write in _derived_files(result, plot):
         if _attempt(errors, name, lambda w=write: w(scratch) or True) is None:
             (scratch / name).unlink(missing_ok=True)         # no half-drawn file
     _write_summary(scratch / "summary.json", summary)
@@ -459,13 +461,13 @@ def _write_phases(folder: OutputFolder, result: RunResult, summary: dict) -> Pat
 
 
 def write_run_folder(out: str | Path | OutputFolder, result: RunResult, summary: dict,
-                     tmp_parent: str | Path | None = None) -> Path:
+                     tmp_parent: str | Path | None = None, plot: bool = False) -> Path:
     """Write the files of a run folder (see the module docstring) into ``out``: its data first.
 
     First ``final.npz``, ``history.csv``, ``snapshots.npz`` and ``summary.json`` (as given)
     are written and moved in; then what is derived from them is computed: the comparison
     with the exact solution (when ``summary`` lacks it, :func:`analyse_run`),
-    ``profiles.png`` and, in 3-D, the Planet file. A failure of any of these is recorded in
+    ``profiles.png`` (with ``plot``) and, in 3-D, the Planet file. A failure of any of these is recorded in
     ``summary.json``'s ``analysis_errors`` (name -> the error) and stops none of the others;
     ``summary`` is completed in place. Each part is written into a scratch folder and
     moved in file by file, ``summary.json`` last (:class:`~sphcourse.io.output_folder.OutputFolder`):
@@ -481,6 +483,8 @@ def write_run_folder(out: str | Path | OutputFolder, result: RunResult, summary:
         The ``summary.json`` (:func:`run_summary`).
     tmp_parent : path, optional
         Ignored (the scratch folder is inside ``out``); kept for older callers.
+    plot : bool
+        Also draw ``profiles.png`` (matplotlib; the caller chooses the backend).
 
     Returns
     -------
@@ -493,13 +497,13 @@ def write_run_folder(out: str | Path | OutputFolder, result: RunResult, summary:
         ``out`` is refused by the rules or cannot be written.
     """
     if isinstance(out, OutputFolder):
-        return _write_phases(out, result, summary)
+        return _write_phases(out, result, summary, plot)
     with OutputFolder(out, run_folder_rules("pass overwrite=True"), overwrite=True) as folder:
-        return _write_phases(folder, result, summary)
+        return _write_phases(folder, result, summary, plot)
 
 
 def save_run(result: RunResult, folder: str | Path, author: str | None = None,
-             overwrite: bool = False) -> Path:
+             overwrite: bool = False, plot: bool = False) -> Path:
     """Save a finished run as a run folder, as ``python -m sphcourse run SCENE --output DIR`` does.
 
     For a run made in Python, e.g. a library scene with the student's own functions as
@@ -520,6 +524,8 @@ def save_run(result: RunResult, folder: str | Path, author: str | None = None,
         Who wrote the student code (one line), named in the report figures' provenance.
     overwrite : bool
         Replace the files of a previous run in ``folder`` (never any other file).
+    plot : bool
+        Also draw ``profiles.png``.
 
     Returns
     -------
@@ -551,7 +557,7 @@ def save_run(result: RunResult, folder: str | Path, author: str | None = None,
             raise ValueError(f"author must be a non-empty name on one line, got {author!r}")
     summary = run_summary(result, author=author, analysis=False)
     with OutputFolder(folder, run_folder_rules("pass overwrite=True"), overwrite=overwrite) as out:
-        return write_run_folder(out, result, summary)
+        return write_run_folder(out, result, summary, plot=plot)
 
 
 # --------------------------------------------------------------------------- reading

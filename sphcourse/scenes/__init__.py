@@ -21,75 +21,93 @@ The registry :data:`SCENES` below names every built-in scene.
 """
 from __future__ import annotations
 
-import inspect
+import importlib
 from collections.abc import Callable
-from dataclasses import dataclass
+from typing import TYPE_CHECKING, NamedTuple
 
-from sphcourse.scenes._params import _did_you_mean
-from sphcourse.scenes.planets import (
-    collision_scene,
-    data_file,
-    mutual_escape_speed,
-    planet_collision,
-    planet_collision_24h,
-    planet_evolve,
-    planet_relax,
-    planet_scene,
-    shipped_planets,
-)
-from sphcourse.scenes.shock_tubes import (
-    SOD_LEFT,
-    SOD_RIGHT,
-    TABLE1_LEFT,
-    TABLE1_RIGHT,
-    shock_tube,
-    sod,
-    sod_lab,
-    sod_lab_inviscid,
-)
-from sphcourse.scenes.sound_wave import sound_wave
-from sphcourse.solver.engine import Scene, SceneError
-from sphcourse.solver.resources import MemoryGuardError, forced
+from sphcourse.solver.errors import SceneError, did_you_mean
 
-__all__ = ["SCENES", "SceneEntry", "get_scene", "make_scene", "shock_tube", "sod_lab", "sod_lab_inviscid",
-           "sod", "SOD_LEFT", "SOD_RIGHT", "TABLE1_LEFT", "TABLE1_RIGHT", "planet_scene", "planet_relax",
-           "planet_evolve", "planet_collision", "planet_collision_24h", "collision_scene",
-           "mutual_escape_speed", "shipped_planets", "data_file", "MemoryGuardError", "sound_wave"]
+if TYPE_CHECKING:
+    from sphcourse.solver.engine import Scene
+
+#: what the package offers at its top, by the scene module that defines it; imported on first
+#: use (PEP 562), so listing the scenes loads neither numpy nor a scene module
+_EXPORTS = {
+    "planets": ("collision_scene", "data_file", "mutual_escape_speed", "planet_collision",
+                "planet_collision_24h", "planet_evolve", "planet_relax", "planet_scene", "shipped_planets"),
+    "shock_tubes": ("SOD_LEFT", "SOD_RIGHT", "TABLE1_LEFT", "TABLE1_RIGHT", "shock_tube", "sod", "sod_lab",
+                    "sod_lab_inviscid"),
+    "sound_wave": ("sound_wave",),
+}
+#: re-exported from the solver, also imported on first use
+_SOLVER = {"MemoryGuardError": "sphcourse.solver.resources"}
+_HOME = {name: module for module, names in _EXPORTS.items() for name in names}
+
+__all__ = ["SCENES", "SceneEntry", "get_scene", "make_scene", "MemoryGuardError", *_HOME]
 
 
-@dataclass(frozen=True)
-class SceneEntry:
-    """One registered scene: its factory and the one-line description ``list`` prints.
+def __getattr__(name):
+    if name in _HOME or name in _SOLVER:
+        home = f"sphcourse.scenes.{_HOME[name]}" if name in _HOME else _SOLVER[name]
+        value = getattr(importlib.import_module(home), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'sphcourse.scenes' has no attribute {name!r}")
 
+
+def __dir__():
+    return sorted({*globals(), *_HOME, *_SOLVER})
+
+
+class SceneEntry(NamedTuple):
+    """One registered scene: where its factory is and the one-line description ``list`` prints.
+
+    ``module`` is a module of this package (``"shock_tubes"``) and ``function`` the
+    factory's name in it; the module is imported when the factory is first asked for.
     The factory's keyword parameters and their defaults are the scene's settings.
     """
 
-    factory: Callable[..., Scene]
+    module: str
+    function: str
     description: str
+
+    @property
+    def factory(self) -> Callable[..., Scene]:
+        """The factory function (its module imported on first use)."""
+        return getattr(importlib.import_module(f"sphcourse.scenes.{self.module}"), self.function)
 
     def parameters(self) -> dict[str, object]:
         """Parameter name -> default value, in the factory's order (read from its signature)."""
+        import inspect
+
         return {k: p.default for k, p in inspect.signature(self.factory).parameters.items()}
 
 
 #: scene name -> factory and one-line description (``python -m sphcourse list``)
 SCENES = {
-    "sod-lab": SceneEntry(sod_lab, "Sod shock tube exactly as the manual's Table 1, viscosity on"),
-    "sod-lab-inviscid": SceneEntry(sod_lab_inviscid, "Table 1 set-up with Pi = 0 (no artificial viscosity)"),
-    "sod": SceneEntry(sod, "classic Sod states of Eqn. (1): rho_R = 0.125, p_R = 0.1"),
+    "sod-lab": SceneEntry(
+        "shock_tubes", "sod_lab", "Sod shock tube exactly as the manual's Table 1, viscosity on"),
+    "sod-lab-inviscid": SceneEntry(
+        "shock_tubes", "sod_lab_inviscid", "Table 1 set-up with Pi = 0 (no artificial viscosity)"),
+    "sod": SceneEntry(
+        "shock_tubes", "sod", "classic Sod states of Eqn. (1): rho_R = 0.125, p_R = 0.1"),
     "sound-wave": SceneEntry(
-        sound_wave, "a small Gaussian sound pulse splitting in two: smooth flow, exact linear solution"),
+        "sound_wave", "sound_wave",
+        "a small Gaussian sound pulse splitting in two: smooth flow, exact linear solution"),
     "planet-relax": SceneEntry(
-        planet_relax, "relax a shipped (or given) Planet file with damping and self-gravity"),
+        "planets", "planet_relax", "relax a shipped (or given) Planet file with damping and self-gravity"),
     "planet-evolve": SceneEntry(
-        planet_evolve, "a Planet file evolved without damping (it oscillates unless relaxed)"),
+        "planets", "planet_evolve", "a Planet file evolved without damping (it oscillates unless relaxed)"),
     "planet-collision": SceneEntry(
-        planet_collision, "a target and an impactor (Planet files or a generated polytrope; default: two "
-                          "copies of the relaxed Planet1035) colliding at a multiple of the escape speed"),
-    "collision": SceneEntry(planet_collision, "the same as planet-collision (the lab's name for it)"),
+        "planets", "planet_collision",
+        "a target and an impactor (Planet files or a generated polytrope; default: two copies of the "
+        "relaxed Planet1035) colliding at a multiple of the escape speed"),
+    "collision": SceneEntry(
+        "planets", "planet_collision", "the same as planet-collision (the lab's name for it)"),
     "collision-24h": SceneEntry(
-        planet_collision_24h, "the manual's Fig. 8: a glancing impact of two spinning planets run to 24 h "
-                              "(tree gravity), its state kept for the outcome against time"),
+        "planets", "planet_collision_24h",
+        "the manual's Fig. 8: a glancing impact of two spinning planets run to 24 h (tree gravity), "
+        "its state kept for the outcome against time"),
 }
 
 
@@ -102,13 +120,13 @@ def get_scene(name: str) -> SceneEntry:
         return SCENES[name]
     except (KeyError, TypeError):
         raise SceneError(f"unknown scene {name!r}; known scenes: {', '.join(sorted(SCENES))}"
-                         f"{_did_you_mean(name, sorted(SCENES))}") from None
+                         f"{did_you_mean(name, sorted(SCENES))}") from None
 
 
 def _unknown_parameter(name: str, key: object, params: dict[str, object]) -> SceneError:
     """The SceneError for a parameter ``key`` scene ``name`` does not have, with the closest one."""
     return SceneError(f"scene {name!r} has no parameter {key!r}; known parameters: {', '.join(params)}"
-                      f"{_did_you_mean(key, params)}")
+                      f"{did_you_mean(key, params)}")
 
 
 def _parse_value(name: str, text: str, default: object) -> object:
@@ -165,5 +183,7 @@ def make_scene(name: str, settings: dict[str, str] | None = None, *, force: bool
         if key not in params:
             raise _unknown_parameter(name, key, params)
         kwargs[key] = value
+    from sphcourse.solver.resources import forced
+
     with forced(force):
         return entry.factory(**kwargs)

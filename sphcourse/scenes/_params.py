@@ -1,12 +1,10 @@
 """Checks of scene parameters shared by the scene families."""
 from __future__ import annotations
 
-import difflib
-from collections.abc import Iterable
-
 import numpy as np
 
-from sphcourse.solver.engine import SceneError
+from sphcourse.solver.errors import SceneError
+from sphcourse.solver.errors import did_you_mean as _did_you_mean  # noqa: F401 (used by the scenes)
 
 
 def _number(name, value):
@@ -31,13 +29,3 @@ def _in_units(name, value, unit=None, *, strict=True):
         bound = "positive and finite" if strict else "a number >= 0"
         raise SceneError(f"{name} must be {bound}, got {float(value)!r}" + (f" {unit}" if unit else ""))
     return float(value)
-
-
-def _did_you_mean(name, choices: Iterable[str]) -> str:
-    """``"; did you mean 'x'?"`` for the closest of ``choices`` to ``name`` (difflib), or ``""``."""
-    if not isinstance(name, str):
-        return ""
-    choices = list(choices)
-    lowered = {c.lower(): c for c in choices}
-    close = difflib.get_close_matches(name.lower(), list(lowered), n=1, cutoff=0.6)
-    return f"; did you mean {lowered[close[0]]!r}?" if close else ""

@@ -15,11 +15,30 @@
     twins the compiled kernels are tested against.
 :mod:`~sphcourse.solver._jit`
     The one place where numba's flags are set.
+:mod:`~sphcourse.solver.errors`
+    The errors (``SceneError``, ``SimulationUnstable``, ...), importable without numpy.
 
 Imports: :mod:`sphcourse.constants` only. Nothing here imports :mod:`sphcourse.exact`,
 :mod:`sphcourse.io`, :mod:`sphcourse.scenes` or :mod:`sphcourse.course`.
 """
-from sphcourse.solver.kernels import KERNELS, Kernel, get_kernel, smoothing_length
-from sphcourse.solver.neighbours import SEARCHES, Pairs, find_pairs
+_LAZY = {"KERNELS": "sphcourse.solver.kernels", "Kernel": "sphcourse.solver.kernels",
+         "get_kernel": "sphcourse.solver.kernels", "smoothing_length": "sphcourse.solver.kernels",
+         "SEARCHES": "sphcourse.solver.neighbours", "Pairs": "sphcourse.solver.neighbours",
+         "find_pairs": "sphcourse.solver.neighbours"}
 
-__all__ = ["KERNELS", "Kernel", "get_kernel", "smoothing_length", "SEARCHES", "Pairs", "find_pairs"]
+__all__ = list(_LAZY)
+
+
+def __getattr__(name):
+    # imported on first use (PEP 562): importing sphcourse.solver.errors loads no numba
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'sphcourse.solver' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted({*globals(), *_LAZY})

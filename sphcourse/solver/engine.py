@@ -25,7 +25,13 @@ import numpy as np
 
 from sphcourse.solver._jit import PARALLEL_MIN_STREAM, jit, pick, prange, serial_and_parallel
 from sphcourse.solver.effects import FIELDS, Context, Effect, make_effect, providers
-from sphcourse.solver.effects.base import did_you_mean
+from sphcourse.solver.errors import (
+    CheckpointError,
+    CheckpointWarning,
+    SceneError,
+    SimulationUnstable,
+    did_you_mean,
+)
 from sphcourse.solver.integrators import INTEGRATORS, get_integrator
 from sphcourse.solver.kernels import KERNELS, get_kernel
 from sphcourse.solver.neighbours import SEARCHES, as_positions, neighbour_lists
@@ -38,48 +44,6 @@ __all__ = ["Particles", "TimeControl", "Snapshots", "Scene", "SceneError", "Simu
            "load_checkpoint", "latest_checkpoint", "did_you_mean"]
 
 PARTICLE_FIELDS = ("x", "v", "m", "h", "e")
-
-
-class SceneError(ValueError):
-    """A scene that cannot run: missing fields, bad parameters, unknown names."""
-
-
-class CheckpointError(SceneError):
-    """A checkpoint file that cannot be read: empty, truncated, corrupt or not a checkpoint."""
-
-
-class CheckpointWarning(UserWarning):
-    """An unreadable checkpoint was skipped (:func:`latest_checkpoint`)."""
-
-
-class SimulationUnstable(RuntimeError):
-    """A run produced a non-physical state; raised at the first bad step.
-
-    Attributes
-    ----------
-    step, t : int, float
-        The step that went bad and the time it would have reached.
-    quantity : str
-        The offending field (NaN/inf, rho <= 0, e < 0), or what a bound of the time
-        control measures: ``"E_total"`` (``max_energy_step``, ``max_energy_total``),
-        ``"x"`` (``max_extent``), ``"dt"`` (a collapsed adaptive step).
-    problem : str
-        What is wrong with it; for a bound, its name and value and the measured change.
-    particles : list of int
-        Indices of (up to 10 of) the offending particles (for the energy bounds: those
-        whose energy changed most in the step).
-    last_good : dict
-        Copy of the state before the bad step.
-    cause : str
-        The most likely cause, with a suggestion.
-    """
-
-    def __init__(self, step, t, quantity, particles, problem, cause, last_good):
-        self.step, self.t, self.quantity, self.problem = step, t, quantity, problem
-        self.particles, self.cause, self.last_good = list(particles), cause, last_good
-        shown = ", ".join(map(str, self.particles[:10]))
-        super().__init__(f"simulation unstable at step {step} (t = {t:.6g}): {quantity} {problem} "
-                         f"for particle(s) {shown}. Likely cause: {cause}")
 
 
 class Particles:
@@ -709,10 +673,34 @@ def _all_good(a, floor):
 _all_good_serial, _all_good_parallel = serial_and_parallel(_all_good)
 
 
+@jit
+def _first_bad(arrays, floors):
+    """The index of the first of ``arrays`` (1-D float64) failing :func:`_all_good`, or -1.
+
+    ``floors[q]`` is the floor of ``arrays[q]``: every field of a small run checked in one
+    compiled call.
+    """
+    for q in range(len(arrays)):
+        if not _all_good_serial(arrays[q], floors[q]):
+            return q
+    return -1
+
+
+def _floor(name):
+    return 1 if name == "rho" else (2 if name == "e" else 0)
+
+
 def _check_state(state, plan, step, t, last_good, scene, dt):
-    for name in plan.fields + plan.derivative_fields:
+    names = plan.fields + plan.derivative_fields
+    if state["m"].shape[0] < PARALLEL_MIN_STREAM:
+        arrays = [state[name] for name in names]
+        if all(a.dtype == np.float64 and a.flags.c_contiguous for a in arrays):
+            floors = np.array([_floor(name) for name in names], np.int64)
+            if _first_bad(tuple(a.reshape(-1) for a in arrays), floors) < 0:
+                return                   # the fast path of a small run: one call for every field
+    for name in names:
         arr = state[name]
-        floor = 1 if name == "rho" else (2 if name == "e" else 0)
+        floor = _floor(name)
         if arr.dtype == np.float64 and arr.flags.c_contiguous:
             good = pick(_all_good_serial, _all_good_parallel, arr.shape[0], PARALLEL_MIN_STREAM)
             if good(arr.reshape(-1), floor):

@@ -831,13 +831,100 @@ def _two_level_lists(x, h, support, gather, h_cut):
     return offsets, idx
 
 
+#: below this many particles the whole one-level search is one compiled call
+#: (:func:`_small_cell_lists`): the parallel search's dozen numpy and numba calls cost a fixed
+#: ~70 us per search, more than the search itself at the manual's 400 particles
+SMALL_SEARCH_N = PARALLEL_MIN_N
+
+
+@jit
+def _small_cell_lists(x, h, support, max_cells, gather, idx_like, spread_checked=False):
+    """The lists :func:`_cell_lists` gives, in one serial call (for n < :data:`SMALL_SEARCH_N`).
+
+    Returns ``(True, offsets, idx)``; or ``(False, ., .)`` without searching when h_max >
+    _H_SPREAD h_min and ``spread_checked`` is False: then :func:`_h_cut` decides whether
+    the search needs two levels (the percentile it needs is done by numpy).
+
+    The same cells, the same visiting order and the same test (:func:`_scan`), so the
+    lists are identical entry for entry. (The buffer holds every candidate: at most
+    n * (5^d cells of candidates), a few MB below :data:`SMALL_SEARCH_N` particles.)
+    ``idx_like`` gives the integer type of ``idx``.
+    """
+    n, d = x.shape
+    h_max = h[0]
+    h_min = h[0]
+    for i in range(n):
+        h_max = max(h_max, h[i])
+        h_min = min(h_min, h[i])
+    if not spread_checked and h_max > _H_SPREAD * h_min:
+        return False, np.zeros(1, np.int64), np.empty(0, idx_like.dtype)
+    lo, side, nc, cell_of, start, order = _bin_particles(x, 0.5 * support * h_max, max_cells)
+    xs = np.zeros((3, n))
+    hs = np.empty(n)
+    for s in range(n):
+        i = order[s]
+        for k in range(d):
+            xs[k, s] = x[i, k]
+        hs[s] = h[i]
+    rc2 = 0.0
+    if not gather:
+        same = True
+        for s in range(1, n):
+            same = same and hs[s] == hs[0]
+        if same:
+            rad = 0.5 * support * (hs[0] + hs[0])
+            rc2 = rad * rad
+    t0 = np.empty(_MAX_ROWS, np.int64)
+    t1 = np.empty(_MAX_ROWS, np.int64)
+    ncell = start.size - 1
+    bound = 1                           # every candidate of every particle, +1 for _scan's last write
+    for c in range(ncell):
+        m = start[c + 1] - start[c]
+        if m > 0:
+            nr = _rows(c, nc, start, t0, t1)
+            for r in range(nr):
+                bound += m * (t1[r] - t0[r])
+    buf = np.empty(bound, np.int64)     # sorted positions, list after list in cell order
+    pos = np.empty(n, np.int64)
+    cnt = np.zeros(n, np.int64)         # in particle order
+    p = 0
+    for c in range(ncell):
+        if start[c + 1] == start[c]:
+            continue
+        nr = _rows(c, nc, start, t0, t1)
+        for s in range(start[c], start[c + 1]):
+            q = _scan(s, nr, t0, t1, xs, hs, support, gather, rc2, buf, p, True)
+            pos[s] = p
+            cnt[order[s]] = q - p
+            p = q
+    offsets = np.zeros(n + 1, np.int64)
+    for i in range(n):
+        offsets[i + 1] = offsets[i] + cnt[i]
+    idx = np.empty(offsets[n], idx_like.dtype)
+    for s in range(n):
+        o = offsets[order[s]]
+        q = pos[s]
+        for k in range(cnt[order[s]]):
+            idx[o + k] = order[buf[q + k]]
+    return True, offsets, idx
+
+
 def _cell_search(x, h, support, gather):
     """The "cell" method: one cell list, or two levels when a few h are much larger."""
     support = float(support)
     gather = bool(gather)
+    n = x.shape[0]
+    if n < SMALL_SEARCH_N:
+        one_level, offsets, idx = _small_cell_lists(x, h, support, max(64, 2 * n), gather,
+                                                    np.empty(0, index_type(n)))
+        if one_level:
+            return offsets, idx
     h_cut = _h_cut(h, x.shape[1])
     if h_cut is None:
-        return _cell_lists(x, h, support, max(64, 2 * x.shape[0]), gather)
+        if n < SMALL_SEARCH_N:
+            return _small_cell_lists(x, h, support, max(64, 2 * n), gather, np.empty(0, index_type(n)),
+                                     True)[1:]
+        return _cell_lists(x, h, support, max(64, 2 * n), gather)
     return _two_level_lists(x, h, support, gather, h_cut)
 
 

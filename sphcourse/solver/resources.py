@@ -50,7 +50,7 @@ import os
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
-from sphcourse.solver.engine import SceneError
+from sphcourse.solver.errors import SceneError
 
 __all__ = ["MemoryGuardError", "MemoryEstimate", "expected_neighbours", "estimate_memory",
            "available_memory", "check_memory", "forced", "format_bytes"]

@@ -11,33 +11,16 @@ declared here with their defaults; the engine calls them on every effect.
 """
 from __future__ import annotations
 
-import difflib
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from sphcourse.solver.errors import did_you_mean
+
 __all__ = ["FIELDS", "Effect", "Param", "Context", "did_you_mean"]
 
-
-def did_you_mean(name: object, choices: Iterable[str]) -> str:
-    """``"; did you mean 'x'?"`` for the choice spelt closest to ``name`` (difflib), or ``""``.
-
-    Parameters
-    ----------
-    name : object
-        The unknown name that was given.
-    choices : iterable of str
-        The known names.
-
-    Returns
-    -------
-    str
-        The suggestion, to append to an error message.
-    """
-    close = difflib.get_close_matches(str(name), [str(c) for c in choices], n=1, cutoff=0.6)
-    return f"; did you mean {close[0]!r}?" if close else ""
 
 #: Every field the engine knows, with its kind: "vector" fields have shape (N, d),
 #: "scalar" fields shape (N,). The unit is SI throughout.

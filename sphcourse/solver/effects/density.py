@@ -65,6 +65,14 @@ def _density_sum(x, m, h, off, idx, kernel_id, sigma, rho):
                     r2[k] = e0 * e0 + e1 * e1 + e2 * e2
                     hj[k] = h[j]
                     w[k] = m[j]
+            elif d == 1:                    # _dist2's number (0.0 + y is y), without the axis loop
+                xi0 = x[i, 0]
+                for k in range(nn):
+                    j = idx[b0 + k]
+                    e0 = xi0 - x[j, 0]
+                    r2[k] = e0 * e0
+                    hj[k] = h[j]
+                    w[k] = m[j]
             else:
                 for k in range(nn):
                     j = idx[b0 + k]

@@ -80,6 +80,20 @@ def _pressure(x, v, m, h, rho, p, off, idx, kernel_id, sigma, dvdt, dedt, asymme
                     g[k] = m[j] * (Pi_i + prho2[j])
                     if asymmetric:          # heating by p_i / rho_i^2 alone: 2 P_i / (P_i + P_j) of it
                         vdx[k] *= 2.0 * Pi_i / (Pi_i + prho2[j]) if Pi_i > 0.0 else 0.0
+            elif d == 1:                    # the same numbers (0.0 + y is y), without the axis loop
+                xi0 = x[i, 0]
+                vi0 = v[i, 0]
+                dx0 = dx[0]
+                for k in range(nn):
+                    j = idx[b0 + k]
+                    e0 = xi0 - x[j, 0]
+                    dx0[k] = e0
+                    r2[k] = e0 * e0
+                    vdx[k] = (vi0 - v[j, 0]) * e0
+                    hj[k] = h[j]
+                    g[k] = m[j] * (Pi_i + prho2[j])
+                    if asymmetric:
+                        vdx[k] *= 2.0 * Pi_i / (Pi_i + prho2[j]) if Pi_i > 0.0 else 0.0
             else:
                 for k in range(nn):
                     j = idx[b0 + k]

@@ -41,6 +41,79 @@ def _viscosity_terms(kernel_id, args):
         mj[k] = g
 
 
+@jit(inline="always")
+def _gather_approaching(i, x, v, m, h, rho, c, idx, k0, k1, dx, r2, vdx, hj, mj, cj, rhoj):
+    """Copy the pair data of i's approaching neighbours idx[k0:k1] into the scratch arrays.
+
+    Eqn. 3: Pi_ij = 0 for the others. Each pair is written, and kept by advancing ``na``,
+    without a branch. Returns ``na``, the number kept.
+    """
+    d = x.shape[1]
+    na = 0
+    if d == 3:                      # the same sums as below, with i's data in registers
+        xi0 = x[i, 0]
+        xi1 = x[i, 1]
+        xi2 = x[i, 2]
+        vi0 = v[i, 0]
+        vi1 = v[i, 1]
+        vi2 = v[i, 2]
+        dx0 = dx[0]
+        dx1 = dx[1]
+        dx2 = dx[2]
+        for k in range(k0, k1):
+            j = idx[k]
+            e0 = xi0 - x[j, 0]
+            e1 = xi1 - x[j, 1]
+            e2 = xi2 - x[j, 2]
+            acc = e0 * e0 + e1 * e1 + e2 * e2
+            vdotx = (vi0 - v[j, 0]) * e0 + (vi1 - v[j, 1]) * e1 + (vi2 - v[j, 2]) * e2
+            dx0[na] = e0
+            dx1[na] = e1
+            dx2[na] = e2
+            r2[na] = acc
+            vdx[na] = vdotx
+            hj[na] = h[j]
+            mj[na] = m[j]
+            cj[na] = c[j]
+            rhoj[na] = rho[j]
+            na += (vdotx < 0.0) & (acc != 0.0)
+    elif d == 1:                    # the same numbers (0.0 + y is y), without the axis loop
+        xi0 = x[i, 0]
+        vi0 = v[i, 0]
+        dx0 = dx[0]
+        for k in range(k0, k1):
+            j = idx[k]
+            e0 = xi0 - x[j, 0]
+            acc = e0 * e0
+            vdotx = (vi0 - v[j, 0]) * e0
+            dx0[na] = e0
+            r2[na] = acc
+            vdx[na] = vdotx
+            hj[na] = h[j]
+            mj[na] = m[j]
+            cj[na] = c[j]
+            rhoj[na] = rho[j]
+            na += (vdotx < 0.0) & (acc != 0.0)
+    else:
+        for k in range(k0, k1):
+            j = idx[k]
+            acc = 0.0
+            vdotx = 0.0
+            for cc in range(d):
+                e = x[i, cc] - x[j, cc]
+                dx[cc, na] = e
+                acc += e * e
+                vdotx += (v[i, cc] - v[j, cc]) * e
+            r2[na] = acc
+            vdx[na] = vdotx
+            hj[na] = h[j]
+            mj[na] = m[j]
+            cj[na] = c[j]
+            rhoj[na] = rho[j]
+            na += (vdotx < 0.0) & (acc != 0.0)
+    return na
+
+
 def _monaghan(x, v, m, h, rho, c, off, idx, kernel_id, sigma, alpha, beta, eps, dvdt, dedt, mu_max):
     n, d = x.shape
     eps2 = eps * eps
@@ -56,61 +129,13 @@ def _monaghan(x, v, m, h, rho, c, off, idx, kernel_id, sigma, alpha, beta, eps, 
         rhoj = scratch[8]
         mu = scratch[9]                 # -phi_ij of the pairs that count, else 0
         for i in range(i0, i1):
-            b0 = off[i]
-            hi = h[i]
-            ci = c[i]
-            rhoi = rho[i]
-            # gather the approaching pairs (Eqn. 3: Pi_ij = 0 for the others) into contiguous
-            # arrays; each is written, and kept by advancing na, without a branch
-            na = 0
-            if d == 3:                      # the same sums as below, with i's data in registers
-                xi0 = x[i, 0]
-                xi1 = x[i, 1]
-                xi2 = x[i, 2]
-                vi0 = v[i, 0]
-                vi1 = v[i, 1]
-                vi2 = v[i, 2]
-                dx0 = dx[0]
-                dx1 = dx[1]
-                dx2 = dx[2]
-                for k in range(b0, off[i + 1]):
-                    j = idx[k]
-                    e0 = xi0 - x[j, 0]
-                    e1 = xi1 - x[j, 1]
-                    e2 = xi2 - x[j, 2]
-                    acc = e0 * e0 + e1 * e1 + e2 * e2
-                    vdotx = (vi0 - v[j, 0]) * e0 + (vi1 - v[j, 1]) * e1 + (vi2 - v[j, 2]) * e2
-                    dx0[na] = e0
-                    dx1[na] = e1
-                    dx2[na] = e2
-                    r2[na] = acc
-                    vdx[na] = vdotx
-                    hj[na] = h[j]
-                    mj[na] = m[j]
-                    cj[na] = c[j]
-                    rhoj[na] = rho[j]
-                    na += (vdotx < 0.0) & (acc != 0.0)
-            else:
-                for k in range(b0, off[i + 1]):
-                    j = idx[k]
-                    acc = 0.0
-                    vdotx = 0.0
-                    for cc in range(d):
-                        e = x[i, cc] - x[j, cc]
-                        dx[cc, na] = e
-                        acc += e * e
-                        vdotx += (v[i, cc] - v[j, cc]) * e
-                    r2[na] = acc
-                    vdx[na] = vdotx
-                    hj[na] = h[j]
-                    mj[na] = m[j]
-                    cj[na] = c[j]
-                    rhoj[na] = rho[j]
-                    na += (vdotx < 0.0) & (acc != 0.0)
+            # gather the approaching pairs into contiguous arrays ...
+            na = _gather_approaching(i, x, v, m, h, rho, c, idx, off[i], off[i + 1], dx, r2, vdx, hj, mj, cj,
+                                     rhoj)
             # ... then the pair terms over contiguous arrays: a vectorised loop, compiled once
             # per kernel (a loop that could take any of the kernels' shapes would not vectorise)
-            _for_kernel(kernel_id, _viscosity_terms, (d, na, r2, vdx, hj, mj, cj, rhoj, mu, hi, ci, rhoi,
-                                                      sigma, alpha, beta, eps2))
+            _for_kernel(kernel_id, _viscosity_terms, (d, na, r2, vdx, hj, mj, cj, rhoj, mu, h[i], c[i],
+                                                      rho[i], sigma, alpha, beta, eps2))
             for cc in range(d):
                 dvdt[i, cc] -= _lane_dot(mj, dx[cc], na)
             dedt[i] += _lane_sum(vdx, na)
