@@ -316,6 +316,8 @@ def _md_gravity(g):
         f"{p['library_pairs_per_s'] / p['library_with_phi_pairs_per_s']:.2f} |",
         f"| Plummer-softened reference | {p['plummer_pairs_per_s'] / 1e6:.1f} | "
         f"{p['ratio_vs_plummer']:.2f} |",
+        *([f"| the same, every fast-math flag | {p['plummer_fastmath_pairs_per_s'] / 1e6:.1f} | "
+           f"{p['ratio_vs_fastmath']:.2f} |"] if "ratio_vs_fastmath" in p else []),
         f"| 1/sqrt(x) sum (sqrt + divide) | {p['rsqrt_per_s'] / 1e6:.1f} | {p['ratio_vs_rsqrt']:.2f} |",
         "",
         f"**(c) Tree vs brute force, Plummer sphere, N = {tr['n']}** "
@@ -388,7 +390,9 @@ def _record_gravity(g):
     return [
         f"- Target: library pair rate >= {t['brute_vs_plummer']} of the Plummer reference's: "
         f"{_met(met['brute_vs_plummer'])}; >= {t['brute_vs_rsqrt']} of the 1/sqrt(x) sum's: "
-        f"{_met(met['brute_vs_rsqrt'])}.",
+        f"{_met(met['brute_vs_rsqrt'])}"
+        + (f"; >= {t['brute_vs_fastmath']} of the fast-math reference's: {_met(met['brute_vs_fastmath'])}"
+           if "brute_vs_fastmath" in met else "") + ".",
         f"- Target at theta = 0.5: tree speed-up >= {t['tree_speedup']:.0f}x: {_met(met['tree_speedup'])}"
         f"{'' if n >= 100_000 else ' (the target is for N = 10^5)'}; median error < "
         f"{t['tree_median_error']:.0e}: {_met(met['tree_median_error'])}.",

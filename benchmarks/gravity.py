@@ -5,6 +5,9 @@ something on any machine:
 
 (a) the brute-force pair rate (pairs/s) of the library against a plain numba
     Plummer-softened kernel written below with the same parallel loop;
+(a') the same Plummer loop compiled with every fast-math flag (numba ``fastmath=True``): the
+    speed a plain loop reaches when the compiler may reorder, contract and approximate
+    freely — the vector limit of this machine for a pair sum;
 (b) the machine's 1/sqrt(x) throughput (one square root and one divide per
     element, the cost floor of a Newtonian pair) from a small numba loop;
 (c) tree against brute force on a Plummer sphere (N = 10^5, quick: 2x10^4):
@@ -38,6 +41,7 @@ from sphcourse.solver.gravity import brute_gravity, tree_gravity
 #: what the project aims for (reported, not enforced)
 TARGETS = {
     "brute_vs_plummer": 0.7,      # library pair rate / Plummer reference pair rate
+    "brute_vs_fastmath": 0.8,     # library pair rate / the same reference with fastmath=True
     "brute_vs_rsqrt": 0.6,        # library pair rate / 1/sqrt throughput
     "tree_speedup": 10.0,         # brute time / tree time at theta = 0.5, N = 1e5
     "tree_median_error": 1e-3,    # at theta = 0.5
@@ -49,6 +53,31 @@ TARGETS = {
 @jit_parallel
 def plummer_reference(px, py, pz, m, eps2, acc):
     """a_i = -sum_j m_j x_ij / (r_ij^2 + eps^2)^(3/2): the textbook softened sum."""
+    n = px.size
+    for i in prange(n):
+        xi = px[i]
+        yi = py[i]
+        zi = pz[i]
+        ax = 0.0
+        ay = 0.0
+        az = 0.0
+        for j in range(n):
+            dx = xi - px[j]
+            dy = yi - py[j]
+            dz = zi - pz[j]
+            r2 = dx * dx + dy * dy + dz * dz + eps2
+            f = m[j] / (r2 * math.sqrt(r2))
+            ax -= f * dx
+            ay -= f * dy
+            az -= f * dz
+        acc[i, 0] = ax
+        acc[i, 1] = ay
+        acc[i, 2] = az
+
+
+@jit_parallel(fastmath=True)
+def plummer_fastmath(px, py, pz, m, eps2, acc):
+    """:func:`plummer_reference` with every fast-math flag: the vector limit of a pair sum."""
     n = px.size
     for i in prange(n):
         xi = px[i]
@@ -125,19 +154,22 @@ def bench_pair_rate(n, repeats):
         "library": lambda: brute_gravity(x, m, h, G=1.0, potential=False),
         "library_with_phi": lambda: brute_gravity(x, m, h, G=1.0, potential=True),
         "plummer": lambda: plummer_reference(*cols, m, eps2, acc),
+        "plummer_fastmath": lambda: plummer_fastmath(*cols, m, eps2, acc),
         "rsqrt": lambda: rsqrt_sum(xs, reps, out.size, out),
     }
     for fn in fns.values():             # compile / load from cache
         fn()
     med, times = _alternate(fns, repeats)
     pairs = n * n
-    rates = {k: pairs / med[k] for k in ("library", "library_with_phi", "plummer")}
+    rates = {k: pairs / med[k] for k in ("library", "library_with_phi", "plummer", "plummer_fastmath")}
     rates["rsqrt"] = xs.size * reps / med["rsqrt"]
     return {
         "n": n, "threads": numba.get_num_threads(), "repeats": repeats,
         "library_pairs_per_s": rates["library"],
         "library_with_phi_pairs_per_s": rates["library_with_phi"],
         "plummer_pairs_per_s": rates["plummer"],
+        "plummer_fastmath_pairs_per_s": rates["plummer_fastmath"],
+        "ratio_vs_fastmath": rates["library"] / rates["plummer_fastmath"],
         "rsqrt_per_s": rates["rsqrt"],
         "ratio_vs_plummer": rates["library"] / rates["plummer"],
         "ratio_with_phi_vs_plummer": rates["library_with_phi"] / rates["plummer"],
@@ -208,6 +240,7 @@ def run(quick: bool) -> dict:
     row5 = next(r for r in tr["rows"] if r["theta"] == 0.5)
     res["targets_met"] = {
         "brute_vs_plummer": p["ratio_vs_plummer"] >= TARGETS["brute_vs_plummer"],
+        "brute_vs_fastmath": p["ratio_vs_fastmath"] >= TARGETS["brute_vs_fastmath"],
         "brute_vs_rsqrt": p["ratio_vs_rsqrt"] >= TARGETS["brute_vs_rsqrt"],
         "tree_speedup": row5["speedup"] >= TARGETS["tree_speedup"],
         "tree_median_error": row5["median_error"] < TARGETS["tree_median_error"],
@@ -240,6 +273,9 @@ def markdown(d) -> str:
         f"{p['library_pairs_per_s'] / p['library_with_phi_pairs_per_s']:.2f} | |",
         f"| Plummer-softened reference | {p['plummer_pairs_per_s'] / 1e6:.1f} | "
         f"{p['ratio_vs_plummer']:.2f} | >= {TARGETS['brute_vs_plummer']} ({ok[met['brute_vs_plummer']]}) |",
+        f"| the same, every fast-math flag | {p['plummer_fastmath_pairs_per_s'] / 1e6:.1f} | "
+        f"{p['ratio_vs_fastmath']:.2f} | >= {TARGETS['brute_vs_fastmath']} "
+        f"({ok[met['brute_vs_fastmath']]}) |",
         f"| 1/sqrt(x) sum (sqrt + divide) | {p['rsqrt_per_s'] / 1e6:.1f} | "
         f"{p['ratio_vs_rsqrt']:.2f} | >= {TARGETS['brute_vs_rsqrt']} ({ok[met['brute_vs_rsqrt']]}) |",
         "",

@@ -60,8 +60,8 @@ def _commands(work: Path) -> dict[str, list[str]]:
         "a cached numba function, first call": [py, str(probe)],
         "list": [py, "-m", "sphcourse", "list"],
         "run sod-lab": [py, "-m", "sphcourse", "run", "sod-lab", "--output", str(run_dir), "--overwrite"],
-        "run sod-lab --plot": [py, "-m", "sphcourse", "run", "sod-lab", "--output", str(work / "sod-lab-plot"),
-                               "--overwrite", "--plot"],
+        "run sod-lab --plot": [py, "-m", "sphcourse", "run", "sod-lab", "--output",
+                               str(work / "sod-lab-plot"), "--overwrite", "--plot"],
     }
 
 

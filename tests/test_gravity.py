@@ -199,17 +199,13 @@ def test_newtons_third_law():
     assert np.max(np.abs(f.sum(axis=0))) <= 1e-14 * np.sum(np.abs(f))
 
 
-def _raw_args(x, m, h):
-    cols = [np.ascontiguousarray(x[:, k]) for k in range(3)]
-    return (*cols, m, h, 4.0 * h * h, True)
-
-
 def test_serial_and_parallel_brute_are_bitwise_identical():
     x, m, h = clustered(1500, 3, seed=11)
+    cols = [np.ascontiguousarray(x[:, k]) for k in range(3)]
     out = []
-    for fn in (grav._brute_serial, grav._brute_parallel):
+    for parallel in (False, True):
         acc, phi = np.zeros((1500, 3)), np.zeros(1500)
-        fn(*_raw_args(x, m, h), acc, phi)
+        grav._brute_sum(*cols, m, h, True, acc, phi, parallel)
         out.append((acc, phi))
     assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
 

@@ -13,13 +13,23 @@ Every compiled kernel in :mod:`sphcourse` is decorated with :func:`jit` or
   in front of every division, which keeps LLVM from vectorising any loop that
   divides; the results of divisions by non-zero numbers are the same in both models;
 * parallel loops (``prange``) only write to per-particle slots, never reduce
-  into a shared accumulator, so results are independent of the thread count.
+  into a shared accumulator, so results are independent of the thread count;
+* one exception to ``fastmath=False``, :data:`SUM_FASTMATH` = ``{"reassoc"}``, for the
+  long pair sums of the brute-force gravity: without reassociation LLVM cannot keep a
+  sum over j in several vector registers, and the loop runs at scalar speed. Only
+  reassociation is allowed — no ``nnan``/``ninf`` (the state checks need NaN and inf),
+  no ``afn``/``arcp`` (no approximate square roots or reciprocals), no ``contract``.
+  Each particle's sum is still done by one thread, by one compiled loop, so the result
+  does not depend on the thread count; it can differ in the last bits between machines
+  of different vector widths.
 """
 from __future__ import annotations
 
 import numba
 
 FASTMATH = False
+#: the fast-math flags of the pair sums that need reassociation to vectorise (see above)
+SUM_FASTMATH = frozenset({"reassoc"})
 CACHE = True
 ERROR_MODEL = "numpy"
 
@@ -46,10 +56,11 @@ prange = numba.prange
 PARALLEL_MIN_N = 2000
 
 
-def serial_and_parallel(func):
+def serial_and_parallel(func, **overrides):
     """Compile ``func`` (which uses ``prange``) twice: serial and parallel.
 
-    The serial copy gets its own name so numba's on-disk cache keeps the two apart.
+    The serial copy gets its own name so numba's on-disk cache keeps the two apart;
+    ``overrides`` (e.g. ``fastmath=SUM_FASTMATH``) apply to both.
     Returns ``(serial_dispatcher, parallel_dispatcher)``.
     """
     import types
@@ -59,7 +70,7 @@ def serial_and_parallel(func):
     clone.__qualname__ = func.__qualname__ + "_serial"
     clone.__module__ = func.__module__
     clone.__doc__ = func.__doc__
-    return jit(clone), jit_parallel(func)
+    return jit(clone, **overrides), jit_parallel(func, **overrides)
 
 
 #: the same for loops that do little arithmetic per element (copies, updates, checks and

@@ -77,7 +77,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from sphcourse.constants import G as G_SI
-from sphcourse.solver._jit import PARALLEL_MIN_N, jit, prange, serial_and_parallel
+from sphcourse.solver._jit import PARALLEL_MIN_N, SUM_FASTMATH, jit, prange, serial_and_parallel
 from sphcourse.solver.neighbours import as_positions
 
 __all__ = ["GRAVITY_METHODS", "gravity", "brute_gravity", "tree_gravity",
@@ -220,58 +220,172 @@ def softened_phi(r: ArrayLike, h: ArrayLike) -> np.ndarray:
 
 
 # --- brute force ---------------------------------------------------------------------
+#
+# A direct sum over j of the Newtonian law alone vectorises (one square root and one divide
+# per pair, four pairs per AVX2 instruction), but only with reassociation allowed
+# (SUM_FASTMATH) and without branches; the softened law of the close pairs needs branches.
+# So the particles are put in Morton order and cut into blocks of _BRUTE_BLOCK consecutive
+# ones, each with its bounding box and largest h. For every block R of particles i, each
+# block C is either far — the boxes are farther apart than 2 max(h_R, h_C) (with a margin
+# of 1e-12 for rounding), so every pair is Newtonian — or near. The far blocks, merged
+# into runs of consecutive blocks, are summed by the branch-free vectorised loop; the near
+# blocks by the exact per-pair law (Newtonian or softened, decided pair by pair). Each sum is
+# in a fixed order: the result does not depend on the thread count. Small blocks put fewer
+# far pairs on the exact path (their boxes hug the particles) at the price of more, shorter
+# runs; 8 was the fastest of 8, 16, 32 and 64 on the planets and the Plummer sphere of
+# ``python -m benchmarks.gravity``.
+_BRUTE_BLOCK = 8
+_SUMS = set(SUM_FASTMATH)
+
+
+def _morton_order(px, py, pz):
+    """The permutation that sorts the particles along a Morton (Z-order) curve, 10 bits per axis."""
+    lo = np.array([px.min(), py.min(), pz.min()])
+    span = float(max(px.max() - lo[0], py.max() - lo[1], pz.max() - lo[2]))
+    scale = (1 << 10) / (span * (1 + 1e-9)) if span > 0 else 0.0
+    key = np.zeros(px.size, np.int64)
+    for axis, col in enumerate((px, py, pz)):
+        q = np.minimum(((col - lo[axis]) * scale).astype(np.int64), (1 << 10) - 1)
+        for bit in range(10):
+            key |= ((q >> bit) & 1) << (3 * bit + axis)
+    return np.argsort(key, kind="stable")
+
+
 @jit
-def _brute_row(i, px, py, pz, m, h, h4, want_phi, acc, phi):
-    """Acceleration and potential of particle i: the sum over all j in index order."""
-    n = px.size
-    xi = px[i]
-    yi = py[i]
-    zi = pz[i]
-    hi = h[i]
-    h4i = h4[i]
-    ax = 0.0
-    ay = 0.0
-    az = 0.0
-    ph = 0.0
-    for j in range(n):
-        dx = xi - px[j]
-        dy = yi - py[j]
-        dz = zi - pz[j]
-        r2 = dx * dx + dy * dy + dz * dz
-        if r2 >= h4i and r2 >= h4[j]:
-            # Newtonian regime for both smoothing lengths: one sqrt, one divide
-            inv_r = 1.0 / math.sqrt(r2)
-            mr = m[j] * inv_r
-            f = mr * inv_r * inv_r
-            ax -= f * dx
-            ay -= f * dy
-            az -= f * dz
-            ph -= mr
-        elif j != i:
-            g, p = _softened_pair(r2, hi, h[j])
-            f = m[j] * g
-            ax -= f * dx
-            ay -= f * dy
-            az -= f * dz
-            ph += m[j] * p
-    acc[i, 0] = ax
-    acc[i, 1] = ay
-    acc[i, 2] = az
-    if want_phi:
-        phi[i] = ph
+def _block_boxes(xs, ys, zs, h4s, size):
+    """Per block of ``size`` consecutive particles: min x, y, z, max x, y, z and max (2 h)^2."""
+    n = xs.size
+    nb = (n + size - 1) // size
+    box = np.empty((nb, 7))
+    for b in range(nb):
+        s0 = b * size
+        box[b, 0] = box[b, 3] = xs[s0]
+        box[b, 1] = box[b, 4] = ys[s0]
+        box[b, 2] = box[b, 5] = zs[s0]
+        box[b, 6] = h4s[s0]
+        for s in range(s0 + 1, min(n, s0 + size)):
+            box[b, 0] = min(box[b, 0], xs[s])
+            box[b, 1] = min(box[b, 1], ys[s])
+            box[b, 2] = min(box[b, 2], zs[s])
+            box[b, 3] = max(box[b, 3], xs[s])
+            box[b, 4] = max(box[b, 4], ys[s])
+            box[b, 5] = max(box[b, 5], zs[s])
+            box[b, 6] = max(box[b, 6], h4s[s])
+    return box
 
 
-def _brute(px, py, pz, m, h, h4, want_phi, acc, phi):
-    """Direct sum over all pairs, parallel over particles.
+@jit(fastmath=_SUMS)
+def _block_plan(R, box, runs_s, runs_e, near):
+    """The far blocks of block R as runs of consecutive blocks, and its near blocks (R included)."""
+    nr = 0
+    nn = 0
+    extend = False
+    for C in range(box.shape[0]):
+        ex = max(box[C, 0] - box[R, 3], 0.0, box[R, 0] - box[C, 3])
+        ey = max(box[C, 1] - box[R, 4], 0.0, box[R, 1] - box[C, 4])
+        ez = max(box[C, 2] - box[R, 5], 0.0, box[R, 2] - box[C, 5])
+        d2 = ex * ex + ey * ey + ez * ez
+        if C != R and d2 * (1.0 - 1e-12) > max(box[R, 6], box[C, 6]):
+            if extend:
+                runs_e[nr - 1] = C + 1
+            else:
+                runs_s[nr] = C
+                runs_e[nr] = C + 1
+                nr += 1
+                extend = True
+        else:
+            near[nn] = C
+            nn += 1
+            extend = False
+    return nr, nn
 
-    The body is one compiled function shared by the serial and the parallel twin
-    (compiled once; the two give bitwise the same numbers).
+
+@jit(fastmath=_SUMS)
+def _brute_block(R, xs, ys, zs, ms, hs, h4s, box, order, want_phi, acc, phi, runs_s, runs_e, near):
+    """Acceleration and potential of the particles of block R (see the comment above).
+
+    A function of its own, called by the serial and the parallel loop: the same compiled
+    code, so both give bitwise the same numbers.
     """
-    for i in prange(px.size):
-        _brute_row(i, px, py, pz, m, h, h4, want_phi, acc, phi)
+    n = xs.size
+    size = _BRUTE_BLOCK                 # a constant of the compiled code
+    nr, nn = _block_plan(R, box, runs_s, runs_e, near)
+    for s in range(R * size, min(n, (R + 1) * size)):
+        xi = xs[s]
+        yi = ys[s]
+        zi = zs[s]
+        hi = hs[s]
+        h4i = h4s[s]
+        fx = 0.0                        # the far runs: Newtonian, no branch (vectorised)
+        fy = 0.0
+        fz = 0.0
+        fp = 0.0
+        for q in range(nr):
+            for t in range(runs_s[q] * size, min(n, runs_e[q] * size)):
+                dx = xi - xs[t]
+                dy = yi - ys[t]
+                dz = zi - zs[t]
+                inv_r = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
+                mr = ms[t] * inv_r
+                f = mr * inv_r * inv_r
+                fx -= f * dx
+                fy -= f * dy
+                fz -= f * dz
+                fp -= mr
+        ax = 0.0                        # the near blocks: the exact law, pair by pair
+        ay = 0.0
+        az = 0.0
+        ph = 0.0
+        for q in range(nn):
+            for t in range(near[q] * size, min(n, (near[q] + 1) * size)):
+                dx = xi - xs[t]
+                dy = yi - ys[t]
+                dz = zi - zs[t]
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 >= h4i and r2 >= h4s[t]:
+                    inv_r = 1.0 / math.sqrt(r2)
+                    mr = ms[t] * inv_r
+                    f = mr * inv_r * inv_r
+                    ax -= f * dx
+                    ay -= f * dy
+                    az -= f * dz
+                    ph -= mr
+                elif t != s:
+                    g, p = _softened_pair(r2, hi, hs[t])
+                    f = ms[t] * g
+                    ax -= f * dx
+                    ay -= f * dy
+                    az -= f * dz
+                    ph += ms[t] * p
+        i = order[s]
+        acc[i, 0] = fx + ax
+        acc[i, 1] = fy + ay
+        acc[i, 2] = fz + az
+        if want_phi:
+            phi[i] = fp + ph
 
 
-_brute_serial, _brute_parallel = serial_and_parallel(_brute)
+def _brute(xs, ys, zs, ms, hs, h4s, box, order, want_phi, acc, phi):
+    """Direct sum over all pairs, parallel over the blocks of particles (in Morton order)."""
+    nb = box.shape[0]
+    for R in prange(nb):
+        runs_s = np.empty(nb, np.int64)
+        runs_e = np.empty(nb, np.int64)
+        near = np.empty(nb, np.int64)
+        _brute_block(R, xs, ys, zs, ms, hs, h4s, box, order, want_phi, acc, phi, runs_s, runs_e, near)
+
+
+_brute_serial, _brute_parallel = serial_and_parallel(_brute, fastmath=_SUMS)
+
+
+def _brute_sum(px, py, pz, m, h, want_phi, acc, phi, parallel):
+    """The brute-force sum of particles in any order: sorted, summed, written back in their order."""
+    order = _morton_order(px, py, pz)
+    xs, ys, zs, ms, hs = (np.ascontiguousarray(a[order]) for a in (px, py, pz, m, h))
+    h4s = 4.0 * hs * hs
+    box = _block_boxes(xs, ys, zs, h4s, _BRUTE_BLOCK)
+    (_brute_parallel if parallel else _brute_serial)(xs, ys, zs, ms, hs, h4s, box, order, bool(want_phi),
+                                                     acc, phi)
 
 
 # --- Barnes–Hut tree -----------------------------------------------------------------
@@ -732,8 +846,7 @@ def brute_gravity(x: ArrayLike, m: ArrayLike, h: ArrayLike, G: float = G_SI, pot
     acc = np.zeros((n, 3))
     phi = np.zeros(n)
     if n:
-        fn = _brute_parallel if _use_parallel(n, n * n) else _brute_serial
-        fn(px, py, pz, m, h, 4.0 * h * h, bool(potential), acc, phi)
+        _brute_sum(px, py, pz, m, h, potential, acc, phi, _use_parallel(n, n * n))
     return _finish(acc, phi, d, G, potential)
 
 
