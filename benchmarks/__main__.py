@@ -333,7 +333,10 @@ def _md_gravity(g):
     for r in th["rows"]:
         lines.append(f"| {r['n']} | {r['one_thread_s']:.3f} | {r['two_threads_s']:.3f} | "
                      f"{r['speedup']:.2f}x |")
-    return lines
+    from benchmarks.gravity import planet_crossover_table
+
+    crossover = planet_crossover_table(g)
+    return lines + ([""] + crossover[:-1] if crossover else [])
 
 
 #: the line after which ``results.md`` holds the development record; the book's Performance

@@ -13,7 +13,11 @@ something on any machine:
 (c) tree against brute force on a Plummer sphere (N = 10^5, quick: 2x10^4):
     wall times and the tree's median relative force error at theta = 0.3, 0.5,
     0.7 (the brute-force reference is computed once);
-(d) the parallel speed-up of brute force, 2 threads against 1, at N = 4000 and 16000.
+(d) the parallel speed-up of brute force, 2 threads against 1, at N = 4000 and 16000;
+(e) tree against brute force on generated planets (SEA polytropes, h from the 58th
+    neighbour) of 1000 to 16 000 particles: where the tree starts to pay, which sets the
+    particle number from which the planet scenes' ``gravity="auto"`` uses it
+    (:attr:`sphcourse.solver.effects.gravity.SelfGravity.TREE_FROM_N`).
 
 Timings are medians of repeats, measured alternately (library, reference,
 library, ...) so that a change of machine load hits both. ``markdown(d)`` formats
@@ -219,6 +223,29 @@ def bench_threads(ns, repeats):
     return {"available_threads": numba.config.NUMBA_NUM_THREADS, "rows": rows}
 
 
+def bench_planet_crossover(ns, repeats):
+    """Brute force and tree (theta = 0.5) on generated planets: median times and the tree's error."""
+    from sphcourse.scenes.initial_conditions import make_planet
+
+    rows = []
+    for n in ns:
+        planet = make_planet(n)
+        x, m = planet.x, planet.m
+        d, _ = cKDTree(x).query(x, k=59)
+        h = 0.5 * d[:, -1]
+        brute_gravity(x, m, h)
+        tree_gravity(x, m, h)
+        fns = {"brute": partial(brute_gravity, x, m, h), "tree": partial(tree_gravity, x, m, h)}
+        med, _ = _alternate(fns, repeats)
+        ab, _ = brute_gravity(x, m, h)
+        at, _ = tree_gravity(x, m, h)
+        err = np.linalg.norm(at - ab, axis=1) / np.linalg.norm(ab, axis=1)
+        rows.append({"n": int(m.size), "brute_s": med["brute"], "tree_s": med["tree"],
+                     "brute_over_tree": med["brute"] / med["tree"],
+                     "tree_median_error": float(np.median(err))})
+    return rows
+
+
 def machine():
     return {"node": platform.node(), "machine": platform.machine(), "cpus": os.cpu_count(),
             "python": platform.python_version(), "numpy": np.__version__,
@@ -234,6 +261,8 @@ def run(quick: bool) -> dict:
     res["machine"]["threading_layer"] = numba.threading_layer()
     res["tree"] = bench_tree(20_000 if quick else 100_000, 3)
     res["threads"] = bench_threads((4000, 16000), 3 if quick else 5)
+    res["planet_crossover"] = bench_planet_crossover((1000, 2000, 4000, 8000) if quick
+                                                     else (1000, 2000, 4000, 8000, 16000), 3 if quick else 5)
     res["load_average_end"] = list(os.getloadavg())
     res["wall_s"] = time.perf_counter() - t0
     p, tr = res["pair_rate"], res["tree"]
@@ -303,7 +332,22 @@ def markdown(d) -> str:
         lines.append(f"| {r['n']} | {r['one_thread_s']:.3f} | {r['two_threads_s']:.3f} | "
                      f"{r['speedup']:.2f}x |")
     lines += ["", f"Target: >= {TARGETS['parallel_speedup']}x ({ok[met['parallel_speedup']]}).", ""]
+    lines += planet_crossover_table(d)
     return "\n".join(lines)
+
+
+def planet_crossover_table(d) -> list[str]:
+    """Section (e) as Markdown lines (empty for a result without it)."""
+    rows = d.get("planet_crossover")
+    if not rows:
+        return []
+    out = ["**(e) Tree (theta = 0.5) against brute force on generated planets** (medians)", "",
+           "| N | brute force (ms) | tree (ms) | brute / tree | tree's median force error |",
+           "|---|---|---|---|---|"]
+    for r in rows:
+        out.append(f"| {r['n']} | {r['brute_s'] * 1e3:.1f} | {r['tree_s'] * 1e3:.1f} | "
+                   f"{r['brute_over_tree']:.2f} | {r['tree_median_error']:.1e} |")
+    return out + [""]
 
 
 def main(argv=None):

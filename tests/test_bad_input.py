@@ -93,7 +93,7 @@ def test_shock_tube_states_and_tube_refused(left, right, kwargs, message):
     ({"theta": float("nan")}, r"parameter 'theta' must be finite, got nan"),
     ({"theta": "0.5"}, r"parameter 'theta' must be of type float, got '0.5' \(str\)"),
     ({"G": 0.0}, r"parameter 'G' must be > 0, got 0.0"),
-    ({"method": "fmm"}, r"parameter 'method' must be 'brute' or 'tree', got 'fmm'"),
+    ({"method": "fmm"}, r"parameter 'method' must be 'brute', 'tree' or 'auto', got 'fmm'"),
     ({"thetta": 0.5}, r"unknown parameter\(s\) 'thetta'; known parameters: G, method, softening, theta"),
 ])
 def test_self_gravity_parameters_refused(params, message):

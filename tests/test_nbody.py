@@ -62,3 +62,24 @@ def test_one_softening_length_for_every_particle():
     with pytest.raises(Exception, match="softening"):
         Scene("bad", Particles(x=x, m=m, h=h), [("self_gravity", {"softening": -1.0})],
               TimeControl(dt=1.0, n_steps=1))
+
+
+@pytest.mark.parametrize("extra", [-1, 0])
+def test_auto_gravity_takes_the_tree_from_TREE_FROM_N_particles_and_says_so(extra):
+    """method="auto": the direct sum below TREE_FROM_N particles, the tree from there on; the
+    run summary names the method used, and the forces are those of that method."""
+    from sphcourse.solver.effects.gravity import SelfGravity
+    from sphcourse.solver.gravity import gravity
+
+    n = SelfGravity.TREE_FROM_N + extra
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(n, 3))
+    scene = Scene("auto", Particles(x=x, m=1.0 / n, h=0.05), [("self_gravity", {"G": 1.0, "method": "auto"})],
+                  TimeControl(dt=1e-4, n_steps=1))
+    res = run(scene)
+    want = "tree" if extra >= 0 else "brute"
+    report = res.summary()["effect_reports"]["self_gravity"]
+    assert report["method_used"] == want and "auto" in report["rule"]
+    acc, _ = gravity(x, 1.0 / n, 0.05, G=1.0, method=want)
+    v_half = 0.5 * 1e-4 * acc                       # the first half kick of the leapfrog
+    np.testing.assert_allclose(res.state["x"], x + 1e-4 * v_half, rtol=0, atol=1e-15)

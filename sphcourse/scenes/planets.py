@@ -40,7 +40,7 @@ def _planet_path(file: str) -> str:
     return path
 
 
-def planet_effects(gamma: float = 2.0, eta: float = 1.2, gravity: str = "brute", theta: float = 0.5,
+def planet_effects(gamma: float = 2.0, eta: float = 1.2, gravity: str = "auto", theta: float = 0.5,
                    energy_form: str = "asymmetric", alpha: float = 1.0,
                    beta: float = 2.0) -> list[tuple[str, dict]]:
     """The effect list of a self-gravitating planet (also of two colliding ones).
@@ -54,7 +54,9 @@ def planet_effects(gamma: float = 2.0, eta: float = 1.2, gravity: str = "brute",
     gamma, eta : float
         Adiabatic index; smoothing-length factor of Eqn. (10).
     gravity : str
-        Self-gravity method (``"brute"`` or ``"tree"``), with opening angle ``theta``.
+        Self-gravity method (``"brute"``, ``"tree"``, or ``"auto"``: the tree from
+        :attr:`~sphcourse.solver.effects.gravity.SelfGravity.TREE_FROM_N` particles on),
+        with opening angle ``theta``.
     theta : float
         Opening angle of the tree (ignored by ``"brute"``).
     energy_form : str
@@ -76,13 +78,16 @@ def planet_effects(gamma: float = 2.0, eta: float = 1.2, gravity: str = "brute",
 
 def _check_planet_memory(what: str, n: int, eta: float, gravity: object) -> None:
     """Refuse a planet run of ``n`` particles that would not fit in the available memory."""
+    from sphcourse.solver.effects.gravity import SelfGravity
+
+    tree = gravity == "tree" or (gravity == "auto" and n >= SelfGravity.TREE_FROM_N)
     check_memory(what, n, 3, eta=eta, solve_h=True, candidates=PLANET_CANDIDATES,
-                 gravity="tree" if gravity == "tree" else "brute")
+                 gravity="tree" if tree else "brute")
 
 
 def planet_scene(planet: Planet, name: str, description: str, relax: bool = False, gamma: float = 2.0,
                  eta: float = 1.2, tau: float = 0.5, t_end: float = 10.0, cfl: float = 0.3,
-                 stop_fraction: float = 1e-4, stop_after: float = 3.0, gravity: str = "brute",
+                 stop_fraction: float = 1e-4, stop_after: float = 3.0, gravity: str = "auto",
                  theta: float = 0.5, alpha: float = 1.0, beta: float = 2.0,
                  energy_form: str = "asymmetric") -> Scene:
     """An isolated planet: variable h, ideal gas, pressure, viscosity and self-gravity.
@@ -124,7 +129,7 @@ def planet_scene(planet: Planet, name: str, description: str, relax: bool = Fals
 
 def planet_relax(file: str = "Planet1035.dat", gamma: float = 2.0, eta: float = 1.2, tau: float = 0.5,
                  t_end: float = 30.0, cfl: float = 0.3, stop_fraction: float = 1e-4, stop_after: float = 3.0,
-                 gravity: str = "brute", theta: float = 0.5, energy_form: str = "asymmetric",
+                 gravity: str = "auto", theta: float = 0.5, energy_form: str = "asymmetric",
                  n: int = 0, mass: float = 1.0) -> Scene:
     """Relax a Planet file with damping until E_kin < stop_fraction |E_pot|.
 
@@ -162,7 +167,7 @@ def planet_relax(file: str = "Planet1035.dat", gamma: float = 2.0, eta: float = 
 
 
 def planet_evolve(file: str = "Planet1035.dat", gamma: float = 2.0, eta: float = 1.2, t_end: float = 10.0,
-                  cfl: float = 0.3, gravity: str = "brute", theta: float = 0.5,
+                  cfl: float = 0.3, gravity: str = "auto", theta: float = 0.5,
                   energy_form: str = "asymmetric") -> Scene:
     """A Planet file left alone (no damping) for ``t_end`` dynamical times.
 
@@ -237,7 +242,7 @@ def _describe(target: Planet, impactor: Planet, same: bool, v: float, b: float, 
 
 def collision_scene(planet: Planet, v_rel: float | None = None, impact_parameter: float = 0.0,
                     separation: float = 1.5, spin_period: float | None = None, t_end: float = 3.0,
-                    cfl: float = 0.3, gamma: float = 2.0, eta: float = 1.2, gravity: str = "brute",
+                    cfl: float = 0.3, gamma: float = 2.0, eta: float = 1.2, gravity: str = "auto",
                     theta: float = 0.5, name: str = "planet-collision", energy_form: str = "asymmetric",
                     impactor: Planet | None = None, target_spin: float | None = None,
                     impactor_spin: float | None = None) -> Scene:
@@ -337,7 +342,7 @@ def _read_body(file: str) -> Planet:
 
 def planet_collision(file: str = "relaxed/Planet1035.dat", v_rel_over_escape: float = 1.0,
                      impact_parameter: float = 0.0, separation: float = 1.5, spin_period: float | None = None,
-                     t_end: float = 3.0, cfl: float = 0.3, gravity: str = "brute", theta: float = 0.5,
+                     t_end: float = 3.0, cfl: float = 0.3, gravity: str = "auto", theta: float = 0.5,
                      energy_form: str = "asymmetric", target: str = "", impactor: str = "",
                      mass_ratio: float = 0.0, target_spin: float | None = None,
                      impactor_spin: float | None = None) -> Scene:

@@ -133,6 +133,26 @@ class DensitySummation(Effect):
         density_sum(state["x"], state["m"], state["h"], nbrs, ctx.kernel, ctx.dim, out=state["rho"])
 
 
+@jit
+def _h_terms(kernel_id, args):
+    """The pair terms of the h-solve at one h: w[k] <- m_j W-shape(q_k), dw[k] <- its h-derivative part.
+
+    ``args`` is ``(d, nn, rr, mj, w, dw, hi)`` with q_k = r_k / h_i: w[k] = m_j f(q_k) and
+    dw[k] = m_j (d f(q_k) + q_k f'(q_k)), so that sum_j m_j W_ij = sigma h^-d (self +
+    sum_k w[k]) and its h-derivative is -sigma h^-(d+1) (d self + sum_k dw[k]). Called
+    through :func:`~sphcourse.solver.kernels._for_kernel` (``kernel_id`` a constant) so that
+    the loop vectorises.
+    """
+    literally(kernel_id)
+    d, nn, rr, mj, w, dw, hi = args
+    inv_h = 1.0 / hi
+    for k in range(nn):
+        q = rr[k] * inv_h
+        f = _shape(kernel_id, d, q)
+        w[k] = mj[k] * f
+        dw[k] = mj[k] * (d * f + q * _dshape(kernel_id, d, q))
+
+
 def _h_newton(x, m, h, off, idx, kernel_id, sigma, eta, tol, max_iter, h_limit, rho, iters, ok):
     """Per particle: solve sum_j m_j W(r_ij, h) = m_i (eta / h)^d for h by Newton's method.
 
@@ -143,9 +163,11 @@ def _h_newton(x, m, h, off, idx, kernel_id, sigma, eta, tol, max_iter, h_limit, 
     n, d = x.shape
     for ch in prange((n + CHUNK - 1) // CHUNK):
         i0, i1, most = chunk_rows(off, ch, CHUNK)
-        scratch = np.empty((2, most))
+        scratch = np.empty((4, most))
         rr = scratch[0]                 # r_ij of i's list, computed once for all iterations
         mj = scratch[1]
+        w = scratch[2]
+        dw = scratch[3]
         for i in range(i0, i1):
             b0 = off[i]
             nn = off[i + 1] - b0
@@ -153,18 +175,16 @@ def _h_newton(x, m, h, off, idx, kernel_id, sigma, eta, tol, max_iter, h_limit, 
                 j = idx[b0 + k]
                 rr[k] = np.sqrt(_dist2(x, i, j))
                 mj[k] = m[j]
+            self_f = m[i] * _shape(kernel_id, d, 0.0)
             hi = h[i]
             converged = False
             it = 0
             while it < max_iter:
                 it += 1
-                s = m[i] * sigma / _ipow(hi, d) * _shape(kernel_id, d, 0.0)
-                ds = -d * s / hi                                  # d/dh of the self term
-                w = sigma / _ipow(hi, d)
-                for k in range(nn):
-                    q = rr[k] / hi
-                    s += mj[k] * w * _shape(kernel_id, d, q)
-                    ds -= mj[k] * w / hi * (d * _shape(kernel_id, d, q) + q * _dshape(kernel_id, d, q))
+                _for_kernel(kernel_id, _h_terms, (d, nn, rr, mj, w, dw, hi))
+                norm = sigma / _ipow(hi, d)
+                s = norm * (self_f + _lane_sum(w, nn))
+                ds = -norm / hi * (d * self_f + _lane_sum(dw, nn))    # d/dh of the sum
                 target = m[i] * _ipow(eta / hi, d)
                 f = s - target
                 fp = ds + d * target / hi
@@ -185,10 +205,8 @@ def _h_newton(x, m, h, off, idx, kernel_id, sigma, eta, tol, max_iter, h_limit, 
             ok[i] = converged and hi <= h_limit[i]
             h[i] = min(hi, h_limit[i])
             # density at the final h
-            s = m[i] * sigma / _ipow(h[i], d) * _shape(kernel_id, d, 0.0)
-            for k in range(nn):
-                s += mj[k] * sigma / _ipow(h[i], d) * _shape(kernel_id, d, rr[k] / h[i])
-            rho[i] = s
+            _for_kernel(kernel_id, _h_terms, (d, nn, rr, mj, w, dw, h[i]))
+            rho[i] = sigma / _ipow(h[i], d) * (self_f + _lane_sum(w, nn))
 
 
 _h_newton_serial, _h_newton_parallel = serial_and_parallel(_h_newton)
