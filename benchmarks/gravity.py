@@ -79,29 +79,8 @@ def plummer_reference(px, py, pz, m, eps2, acc):
         acc[i, 2] = az
 
 
-@jit_parallel(fastmath=True)
-def plummer_fastmath(px, py, pz, m, eps2, acc):
-    """:func:`plummer_reference` with every fast-math flag: the vector limit of a pair sum."""
-    n = px.size
-    for i in prange(n):
-        xi = px[i]
-        yi = py[i]
-        zi = pz[i]
-        ax = 0.0
-        ay = 0.0
-        az = 0.0
-        for j in range(n):
-            dx = xi - px[j]
-            dy = yi - py[j]
-            dz = zi - pz[j]
-            r2 = dx * dx + dy * dy + dz * dz + eps2
-            f = m[j] / (r2 * math.sqrt(r2))
-            ax -= f * dx
-            ay -= f * dy
-            az -= f * dz
-        acc[i, 0] = ax
-        acc[i, 1] = ay
-        acc[i, 2] = az
+#: :func:`plummer_reference` compiled with every fast-math flag: the vector limit of a pair sum
+plummer_fastmath = jit_parallel(plummer_reference.py_func, fastmath=True, cache=False)
 
 
 @jit_parallel

@@ -275,33 +275,43 @@ def _block_boxes(xs, ys, zs, h4s, size):
 
 
 @jit(fastmath=_SUMS)
-def _block_plan(R, box, runs_s, runs_e, near):
-    """The far blocks of block R as runs of consecutive blocks, and its near blocks (R included)."""
+def _block_plan(R, box, n, runs_s, runs_e, near_s, near_e):
+    """The particles of the blocks far from block R and of those near it (R included).
+
+    Both as runs of consecutive particles, [runs_s[q], runs_e[q]) and [near_s[q],
+    near_e[q]); returns the numbers of far and near runs.
+    """
+    size = _BRUTE_BLOCK
     nr = 0
     nn = 0
-    extend = False
+    last = -1                           # 0: the previous block was far, 1: near
     for C in range(box.shape[0]):
         ex = max(box[C, 0] - box[R, 3], 0.0, box[R, 0] - box[C, 3])
         ey = max(box[C, 1] - box[R, 4], 0.0, box[R, 1] - box[C, 4])
         ez = max(box[C, 2] - box[R, 5], 0.0, box[R, 2] - box[C, 5])
         d2 = ex * ex + ey * ey + ez * ez
+        end = min(n, (C + 1) * size)
         if C != R and d2 * (1.0 - 1e-12) > max(box[R, 6], box[C, 6]):
-            if extend:
-                runs_e[nr - 1] = C + 1
+            if last == 0:
+                runs_e[nr - 1] = end
             else:
-                runs_s[nr] = C
-                runs_e[nr] = C + 1
+                runs_s[nr] = C * size
+                runs_e[nr] = end
                 nr += 1
-                extend = True
+            last = 0
         else:
-            near[nn] = C
-            nn += 1
-            extend = False
+            if last == 1:
+                near_e[nn - 1] = end
+            else:
+                near_s[nn] = C * size
+                near_e[nn] = end
+                nn += 1
+            last = 1
     return nr, nn
 
 
 @jit(fastmath=_SUMS)
-def _brute_block(R, xs, ys, zs, ms, hs, h4s, box, order, want_phi, acc, phi, runs_s, runs_e, near):
+def _brute_block(R, xs, ys, zs, ms, hs, h4s, box, order, want_phi, acc, phi, runs_s, runs_e, near_s, near_e):
     """Acceleration and potential of the particles of block R (see the comment above).
 
     A function of its own, called by the serial and the parallel loop: the same compiled
@@ -309,19 +319,17 @@ def _brute_block(R, xs, ys, zs, ms, hs, h4s, box, order, want_phi, acc, phi, run
     """
     n = xs.size
     size = _BRUTE_BLOCK                 # a constant of the compiled code
-    nr, nn = _block_plan(R, box, runs_s, runs_e, near)
+    nr, nn = _block_plan(R, box, n, runs_s, runs_e, near_s, near_e)
     for s in range(R * size, min(n, (R + 1) * size)):
         xi = xs[s]
         yi = ys[s]
         zi = zs[s]
-        hi = hs[s]
-        h4i = h4s[s]
         fx = 0.0                        # the far runs: Newtonian, no branch (vectorised)
         fy = 0.0
         fz = 0.0
         fp = 0.0
         for q in range(nr):
-            for t in range(runs_s[q] * size, min(n, runs_e[q] * size)):
+            for t in range(runs_s[q], runs_e[q]):
                 dx = xi - xs[t]
                 dy = yi - ys[t]
                 dz = zi - zs[t]
@@ -332,31 +340,8 @@ def _brute_block(R, xs, ys, zs, ms, hs, h4s, box, order, want_phi, acc, phi, run
                 fy -= f * dy
                 fz -= f * dz
                 fp -= mr
-        ax = 0.0                        # the near blocks: the exact law, pair by pair
-        ay = 0.0
-        az = 0.0
-        ph = 0.0
-        for q in range(nn):
-            for t in range(near[q] * size, min(n, (near[q] + 1) * size)):
-                dx = xi - xs[t]
-                dy = yi - ys[t]
-                dz = zi - zs[t]
-                r2 = dx * dx + dy * dy + dz * dz
-                if r2 >= h4i and r2 >= h4s[t]:
-                    inv_r = 1.0 / math.sqrt(r2)
-                    mr = ms[t] * inv_r
-                    f = mr * inv_r * inv_r
-                    ax -= f * dx
-                    ay -= f * dy
-                    az -= f * dz
-                    ph -= mr
-                elif t != s:
-                    g, p = _softened_pair(r2, hi, hs[t])
-                    f = ms[t] * g
-                    ax -= f * dx
-                    ay -= f * dy
-                    az -= f * dz
-                    ph += ms[t] * p
+        # the near runs: the exact law, pair by pair (as the tree's opened leaves)
+        ax, ay, az, ph = _add_direct(s, xs, ys, zs, ms, hs, h4s, near_s, near_e, nn, 0.0, 0.0, 0.0, 0.0)
         i = order[s]
         acc[i, 0] = fx + ax
         acc[i, 1] = fy + ay
@@ -371,8 +356,10 @@ def _brute(xs, ys, zs, ms, hs, h4s, box, order, want_phi, acc, phi):
     for R in prange(nb):
         runs_s = np.empty(nb, np.int64)
         runs_e = np.empty(nb, np.int64)
-        near = np.empty(nb, np.int64)
-        _brute_block(R, xs, ys, zs, ms, hs, h4s, box, order, want_phi, acc, phi, runs_s, runs_e, near)
+        near_s = np.empty(nb, np.int64)
+        near_e = np.empty(nb, np.int64)
+        _brute_block(R, xs, ys, zs, ms, hs, h4s, box, order, want_phi, acc, phi, runs_s, runs_e, near_s,
+                     near_e)
 
 
 _brute_serial, _brute_parallel = serial_and_parallel(_brute, fastmath=_SUMS)
