@@ -12,7 +12,8 @@ the same run, the floors no command of the course can go below on this machine:
 * the first call of a one-line numba function loaded from numba's cache: what numba
   costs before any of the course's code runs (it initialises its compiler on first use).
 
-Writes ``startup.json`` and ``startup.md`` next to this file (``--out DIR`` elsewhere).
+Writes ``startup.json`` and ``startup.md`` next to this file (``--out DIR`` elsewhere);
+``--from-json FILE`` rewrites ``startup.md`` from an earlier result without measuring.
 """
 from __future__ import annotations
 
@@ -89,20 +90,48 @@ def measure(repeats: int, work: Path) -> dict:
             for name, t in times.items()}
 
 
+#: the line after which ``startup.md`` holds the development record the book leaves out (the same
+#: marker as in ``results.md``)
+PAGE_END = "<!-- end of the Performance page's part: the development record follows -->"
+
+
 def _table(result: dict) -> str:
-    rows = ["| command (whole process) | median | fastest | target |", "|---|---|---|---|"]
+    rows = ["| command (whole process) | median | fastest |", "|---|---|---|"]
     for name, r in result["commands"].items():
-        target = TARGETS.get(name)
-        mark = "" if target is None else f"≤ {target:g} s ({'met' if r['median_s'] <= target else 'not met'})"
-        rows.append(f"| `{name}` | {r['median_s']:.3f} s | {r['fastest_s']:.3f} s | {mark} |")
+        rows.append(f"| `{name}` | {r['median_s']:.3f} s | {r['fastest_s']:.3f} s |")
     return "\n".join(rows)
+
+
+def _record(result: dict) -> str:
+    """The development record: the targets and whether the run met them, the load, the commit."""
+    lines = ["### Development record", ""]
+    for name, target in TARGETS.items():
+        got = result["commands"][name]["median_s"]
+        lines.append(f"- Target for `{name}`: <= {target:g} s as a whole process; median {got:.3f} s: "
+                     f"{'met' if got <= target else 'not met'}.")
+    la = result["load_average_1min"]
+    dirty = " with uncommitted changes" if result["uncommitted_changes"] else ""
+    lines.append(f"- Load average {la[0]:.2f} before and {la[1]:.2f} after; "
+                 f"commit {result['commit']}{dirty}.")
+    return "\n".join(lines)
+
+
+def markdown(result: dict) -> str:
+    """``startup.md``: the table the book shows, then the development record."""
+    return (f"Whole processes, {result['repeats']} runs of each command, interleaved; measured "
+            f"{result['date'][:10]} on {result['cpus']} CPUs, Python {result['python']}.\n\n"
+            + _table(result) + f"\n\n{PAGE_END}\n\n" + _record(result) + "\n")
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.startup", description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=9)
     ap.add_argument("--out", type=Path, default=HERE, help="folder of startup.json and startup.md")
+    ap.add_argument("--from-json", type=Path, default=None, help="rewrite startup.md from this result")
     args = ap.parse_args(argv)
+    if args.from_json is not None:
+        (args.out / "startup.md").write_text(markdown(json.loads(args.from_json.read_text())))
+        return 0
     if args.repeats < 1:
         ap.error("--repeats must be >= 1")
     args.out.mkdir(parents=True, exist_ok=True)
@@ -123,10 +152,7 @@ def main(argv=None) -> int:
               "python": platform.python_version(), "commit": commit, "uncommitted_changes": dirty,
               "date": datetime.now(timezone.utc).isoformat(timespec="seconds")}
     (args.out / "startup.json").write_text(json.dumps(result, indent=2) + "\n")
-    md = (f"Whole processes, {args.repeats} runs each, interleaved; load average "
-          f"{result['load_average_1min'][0]:.2f} before and {result['load_average_1min'][1]:.2f} after "
-          f"({result['date']}, commit {commit}{' with uncommitted changes' if dirty else ''}).\n\n"
-          + _table(result) + "\n")
+    md = markdown(result)
     (args.out / "startup.md").write_text(md)
     print(md)
     return 0
