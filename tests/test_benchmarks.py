@@ -177,3 +177,25 @@ def test_built_performance_page_shows_no_development_history():
     text = html.unescape(re.sub(r"<[^>]+>", " ", body))
     assert "Tree vs brute force" in text
     assert development_history_in(text) == {}
+
+
+def test_planet_step_benchmark_table_and_refusals(tmp_path):
+    """The planet-step benchmark's table from a result (with and without SWIFT), and a bad --swift."""
+    if str(ROOT) not in sys.path:            # the benchmarks live beside the package, not in it
+        sys.path.insert(0, str(ROOT))
+    from benchmarks import planet_step
+
+    course = {"particles": 2070, "steps": 257, "t_end_s": 2816.0, "wall_time_s": 7.5, "ms_per_step": 29.2,
+              "parts_ms_per_evaluation": {"self_gravity": 13.0, "density_h_solve": 8.0},
+              "gravity": {"method_used": "brute"}}
+    result = {"runs": {"quiet": {"sphcourse": course, "swift": {"wall_time_s": 2.5}},
+                       "one other busy process": {"sphcourse": course}}}
+    text = planet_step._table(result)
+    assert "| quiet | 257, 7.50 s | 29.2 | 2.50 s | 3.00 |" in text
+    assert "| one other busy process | 257, 7.50 s | 29.2 | not run | — |" in text
+    assert "self_gravity 13.00 ms, density_h_solve 8.00 ms" in text and "gravity by brute" in text
+    with pytest.raises(SystemExit, match="not an executable file"):
+        planet_step.main(["--swift", str(tmp_path / "nothing"), "--out", str(tmp_path)])
+    with planet_step._Busy(True) as busy:            # the busy process runs, and is stopped after
+        assert busy.proc.is_alive()
+    assert not busy.proc.is_alive()

@@ -1,0 +1,163 @@
+"""The planet step, part by part, beside SWIFT: ``python -m benchmarks.planet_step [--swift PATH]``.
+
+Runs the default ``planet-collision`` (two relaxed 1035-particle planets, head on, to 3
+dynamical times, 2816 s) with the course's engine and records the steps, the wall time
+and the time of each part per step (the h-solve, pressure, viscosity, gravity with the
+method ``gravity="auto"`` chose, the neighbour search, the integrator). With ``--swift
+PATH`` it also exports the same initial conditions with :mod:`sphcourse.io.swift` and runs
+that SWIFT binary on them (planetary hydro, cubic spline, gamma = 2, as
+``python -m sphcourse swift-export`` prints; no MPI) to the same time, in the same run,
+and reports the ratio of the two wall times. Without ``--swift`` that column is skipped.
+
+Each measurement is made twice: on a quiet machine and with one other busy process (a
+CPU-bound loop that this benchmark starts on one core and stops afterwards), since a
+shared core is what a student's laptop often gives. ``--file PLANET.dat`` collides two
+copies of another relaxed Planet file instead (e.g. a larger one from
+``python -m benchmarks.collision``).
+
+Writes ``planet_step.json`` and ``planet_step.md`` next to this file (``--out DIR``
+elsewhere); SWIFT runs in ``--work`` (default ``benchmarks/_planet_step_work``, not in git).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+
+def _spin():                             # the busy process: pure CPU, no memory traffic
+    x = 0
+    while True:
+        x += 1
+
+
+class _Busy:
+    """One CPU-bound process on core 0 while the ``with`` block runs (``enabled`` False: none)."""
+
+    def __init__(self, enabled: bool):
+        self.enabled = enabled
+        self.proc = None
+
+    def __enter__(self):
+        if self.enabled:
+            self.proc = mp.get_context("fork").Process(target=_spin, daemon=True)
+            self.proc.start()
+            if hasattr(os, "sched_setaffinity"):
+                os.sched_setaffinity(self.proc.pid, {0})
+        return self
+
+    def __exit__(self, *exc):
+        if self.proc is not None:
+            self.proc.terminate()
+            self.proc.join(5)
+        return False
+
+
+def _scene(file):
+    from sphcourse.scenes import make_scene
+
+    return make_scene("planet-collision", **({"file": str(file)} if file else {}))
+
+
+def _course(file) -> dict:
+    from sphcourse.solver.engine import run
+
+    run(_scene(file))                    # numba's cache loaded, the run's code warm
+    scene = _scene(file)
+    t0 = time.perf_counter()
+    res = run(scene)
+    wall = time.perf_counter() - t0
+    evals = res.steps + 1
+    return {"particles": int(res.state["m"].size), "steps": res.steps, "t_end_s": res.t,
+            "wall_time_s": wall, "ms_per_step": 1e3 * wall / res.steps,
+            "parts_ms_per_evaluation": {k: 1e3 * v / evals for k, v in res.timings.items()},
+            "gravity": res.summary()["effect_reports"].get("self_gravity", {}),
+            "energy_drift": res.energy_drift()}
+
+
+def _swift(binary, file, work: Path, threads: int) -> dict:
+    from sphcourse.io.swift import swift_commands, swift_parameter_file, write_swift_ics
+
+    if work.exists():
+        shutil.rmtree(work)
+    work.mkdir(parents=True)
+    scene = _scene(file)
+    ics = write_swift_ics(scene, work / "collision.hdf5", swift_gamma=2.0)
+    swift_parameter_file(ics, work / "collision.yml", scene=scene, n_snapshots=1, swift=binary,
+                         threads=threads)
+    cmd = swift_commands(ics, "collision.yml", threads=threads, swift=binary)["run"]
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, shell=True, cwd=work, capture_output=True, text=True, timeout=3600)
+    wall = time.perf_counter() - t0
+    (work / "swift.log").write_text(proc.stdout + proc.stderr)
+    if proc.returncode != 0:
+        raise RuntimeError(f"SWIFT failed ({proc.returncode}); see {work / 'swift.log'}")
+    steps = sum(1 for ln in proc.stdout.splitlines() if ln.strip()[:1].isdigit())
+    return {"wall_time_s": wall, "command": cmd, "steps_in_log": steps}
+
+
+def _table(result) -> str:
+    rows = ["| machine | sphcourse: steps, wall time | ms per step | SWIFT: wall time | sphcourse / SWIFT |",
+            "|---|---|---|---|---|"]
+    for label, r in result["runs"].items():
+        c, s = r["sphcourse"], r.get("swift")
+        sw = f"{s['wall_time_s']:.2f} s" if s else "not run"
+        ratio = f"{c['wall_time_s'] / s['wall_time_s']:.2f}" if s else "—"
+        rows.append(f"| {label} | {c['steps']}, {c['wall_time_s']:.2f} s | {c['ms_per_step']:.1f} | {sw} "
+                    f"| {ratio} |")
+    quiet = result["runs"]["quiet"]["sphcourse"]
+    parts = ", ".join(f"{k} {v:.2f} ms" for k, v in sorted(quiet["parts_ms_per_evaluation"].items(),
+                                                           key=lambda kv: -kv[1]))
+    return ("\n".join(rows) + f"\n\nParts of a step on the quiet machine, per evaluation: {parts}; gravity "
+            f"by {quiet['gravity'].get('method_used', '?')} ({quiet['particles']} particles).\n")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.planet_step",
+                                 description=__doc__.split("\n")[0])
+    ap.add_argument("--swift", type=Path, default=None, help="a SWIFT binary (planetary hydro, no MPI)")
+    ap.add_argument("--file", type=Path, default=None, help="a relaxed Planet file (default: Planet1035)")
+    ap.add_argument("--threads", type=int, default=os.cpu_count() or 2)
+    ap.add_argument("--work", type=Path, default=HERE / "_planet_step_work")
+    ap.add_argument("--out", type=Path, default=HERE)
+    args = ap.parse_args(argv)
+    if args.swift is not None and not (args.swift.is_file() and os.access(args.swift, os.X_OK)):
+        raise SystemExit(f"planet_step: {args.swift} is not an executable file")
+    args.out.mkdir(parents=True, exist_ok=True)
+    args.work.mkdir(parents=True, exist_ok=True)
+    if shutil.disk_usage(args.work).free < 1e9:
+        raise SystemExit(f"planet_step: less than 1 GB free in {args.work}")
+    given = argv if argv is not None else sys.argv[1:]
+    result = {"command": "python -m benchmarks.planet_step " + " ".join(given),
+              "date": datetime.now(timezone.utc).isoformat(timespec="seconds"), "cpus": os.cpu_count(),
+              "python": platform.python_version(),
+              "file": str(args.file) if args.file else "Planet1035 (relaxed)",
+              "swift": str(args.swift) if args.swift else None, "runs": {}}
+    for label, busy in (("quiet", False), ("one other busy process", True)):
+        with _Busy(busy):
+            run = {"sphcourse": _course(args.file)}
+            if args.swift is not None:
+                folder = args.work / label.replace(" ", "_")
+                run["swift"] = _swift(args.swift, args.file, folder, args.threads)
+        result["runs"][label] = run
+        (args.out / "planet_step.json").write_text(json.dumps(result, indent=2) + "\n")
+    quiet = result["runs"]["quiet"]["sphcourse"]
+    md = (f"`planet-collision` ({quiet['particles']} particles) to t = {quiet['t_end_s']:.0f} s, measured "
+          f"{result['date'][:10]} on {result['cpus']} CPUs.\n\n" + _table(result))
+    (args.out / "planet_step.md").write_text(md)
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
