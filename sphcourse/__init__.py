@@ -18,21 +18,18 @@ names at the top (``KERNELS``, ``find_pairs``, ...) are imported when first used
 """
 __version__ = "0.1.0"
 
-#: the names the package offers at its top, and the modules that define them: imported on
-#: first use (PEP 562), so ``python -m sphcourse list`` starts without numpy and numba
-_LAZY = {"KERNELS": "sphcourse.solver.kernels", "Kernel": "sphcourse.solver.kernels",
-         "get_kernel": "sphcourse.solver.kernels", "smoothing_length": "sphcourse.solver.kernels",
-         "SEARCHES": "sphcourse.solver.neighbours", "Pairs": "sphcourse.solver.neighbours",
-         "find_pairs": "sphcourse.solver.neighbours"}
+from sphcourse.solver import _LAZY  # the solver's names, offered here too (its __init__ is light)
 
 __all__ = [*_LAZY, "__version__"]
 
 
 def __getattr__(name):
+    # imported on first use (PEP 562), by sphcourse.solver: ``python -m sphcourse list``
+    # starts without numpy and numba
     if name in _LAZY:
-        import importlib
+        import sphcourse.solver
 
-        value = getattr(importlib.import_module(_LAZY[name]), name)
+        value = getattr(sphcourse.solver, name)
         globals()[name] = value
         return value
     raise AttributeError(f"module 'sphcourse' has no attribute {name!r}")
