@@ -310,8 +310,86 @@ def _block_plan(R, box, n, runs_s, runs_e, near_s, near_e):
     return nr, nn
 
 
+#: constant factors of the branch-free law, multiplied (a divide by a constant is not turned into
+#: a multiply without fast-math's ``arcp``, and divides are the slowest vector operation)
+_SIXTH = 1.0 / 6.0
+_THIRTIETH = 1.0 / 30.0
+_FIFTEENTH = 1.0 / 15.0
+
+
 @jit(fastmath=_SUMS)
-def _brute_block(R, xs, ys, zs, ms, hs, h4s, box, order, want_phi, acc, phi, runs_s, runs_e, near_s, near_e):
+def _add_near(xi, yi, zi, ihi, xv, yv, zv, mv, ihv, me, fx, fy, fz, fp):
+    """Add the symmetrised softened law (Eqn. 11) of one run (views ``xv, yv, zv, mv`` and
+    ``ihv`` = 1/h) to the sums of a particle at (xi, yi, zi) with 1/h = ``ihi``; ``me`` is
+    the particle's own index in the run (or -1).
+
+    Branch-free, so that it vectorises: for every pair the Newtonian, inner (r < h) and outer
+    (h <= r < 2h) forms are all computed, for h_i and for h_j, and the right one of each is
+    selected. The particle itself adds no force (its separation is 0) and its potential is
+    masked out; a coincident distinct particle adds the softened potential at r = 0 and no
+    force, as :func:`_softened_pair`.
+    """
+    ihi3 = ihi * ihi * ihi
+    for t in range(xv.size):
+        dx = xi - xv[t]
+        dy = yi - yv[t]
+        dz = zi - zv[t]
+        r2 = dx * dx + dy * dy + dz * dz
+        r = math.sqrt(r2)
+        inv_r = 1.0 / r                 # inf for r = 0: then only the inner forms are selected
+        inv_r3 = inv_r * inv_r * inv_r
+        # h_i: force factor (dphi/dr)/r and potential
+        R = r * ihi
+        R2 = R * R
+        g_in = (4.0 / 3.0 + R2 * (-1.2 + 0.5 * R)) * ihi3
+        g_out = (8.0 / 3.0 + R * (-3.0 + R * (1.2 - R * _SIXTH))) * ihi3 - inv_r3 * _FIFTEENTH
+        p_in = (R2 * (2.0 / 3.0 + R2 * (-0.3 + 0.1 * R)) - 1.4) * ihi
+        p_out = (R2 * (4.0 / 3.0 + R * (-1.0 + R * (0.3 - R * _THIRTIETH))) - 1.6) * ihi + inv_r * _FIFTEENTH
+        gi = inv_r3 if R >= 2.0 else (g_in if R < 1.0 else g_out)
+        pi = -inv_r if R >= 2.0 else (p_in if R < 1.0 else p_out)
+        # h_j
+        ihj = ihv[t]
+        R = r * ihj
+        R2 = R * R
+        ihj3 = ihj * ihj * ihj
+        g_in = (4.0 / 3.0 + R2 * (-1.2 + 0.5 * R)) * ihj3
+        g_out = (8.0 / 3.0 + R * (-3.0 + R * (1.2 - R * _SIXTH))) * ihj3 - inv_r3 * _FIFTEENTH
+        p_in = (R2 * (2.0 / 3.0 + R2 * (-0.3 + 0.1 * R)) - 1.4) * ihj
+        p_out = (R2 * (4.0 / 3.0 + R * (-1.0 + R * (0.3 - R * _THIRTIETH))) - 1.6) * ihj + inv_r * _FIFTEENTH
+        gj = inv_r3 if R >= 2.0 else (g_in if R < 1.0 else g_out)
+        pj = -inv_r if R >= 2.0 else (p_in if R < 1.0 else p_out)
+        f = 0.5 * mv[t] * (gi + gj)
+        fx -= f * dx
+        fy -= f * dy
+        fz -= f * dz
+        fp += 0.5 * mv[t] * (pi + pj) if t != me else 0.0
+    return fx, fy, fz, fp
+
+
+@jit(fastmath=_SUMS)
+def _add_far(xi, yi, zi, xv, yv, zv, mv, fx, fy, fz, fp):
+    """Add the Newtonian law of the particles ``xv, yv, zv, mv`` (views of one run) to the sums
+    (fx, fy, fz, fp) of a particle at (xi, yi, zi).
+
+    The run is passed as array views looped from 0: with a loop that starts at a run-time
+    index instead, LLVM vectorised it less well (measured: 1.5x slower).
+    """
+    for t in range(xv.size):
+        dx = xi - xv[t]
+        dy = yi - yv[t]
+        dz = zi - zv[t]
+        inv_r = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
+        mr = mv[t] * inv_r
+        f = mr * inv_r * inv_r
+        fx -= f * dx
+        fy -= f * dy
+        fz -= f * dz
+        fp -= mr
+    return fx, fy, fz, fp
+
+
+@jit(fastmath=_SUMS)
+def _brute_block(R, xs, ys, zs, ms, ihs, box, order, want_phi, acc, phi, runs_s, runs_e, near_s, near_e):
     """Acceleration and potential of the particles of block R (see the comment above).
 
     A function of its own, called by the serial and the parallel loop: the same compiled
@@ -329,19 +407,19 @@ def _brute_block(R, xs, ys, zs, ms, hs, h4s, box, order, want_phi, acc, phi, run
         fz = 0.0
         fp = 0.0
         for q in range(nr):
-            for t in range(runs_s[q], runs_e[q]):
-                dx = xi - xs[t]
-                dy = yi - ys[t]
-                dz = zi - zs[t]
-                inv_r = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
-                mr = ms[t] * inv_r
-                f = mr * inv_r * inv_r
-                fx -= f * dx
-                fy -= f * dy
-                fz -= f * dz
-                fp -= mr
-        # the near runs: the exact law, pair by pair (as the tree's opened leaves)
-        ax, ay, az, ph = _add_direct(s, xs, ys, zs, ms, hs, h4s, near_s, near_e, nn, 0.0, 0.0, 0.0, 0.0)
+            a = runs_s[q]
+            b = runs_e[q]
+            fx, fy, fz, fp = _add_far(xi, yi, zi, xs[a:b], ys[a:b], zs[a:b], ms[a:b], fx, fy, fz, fp)
+        # the near runs: Newtonian or softened, chosen pair by pair without a branch
+        ax = 0.0
+        ay = 0.0
+        az = 0.0
+        ph = 0.0
+        for q in range(nn):
+            a = near_s[q]
+            b = near_e[q]
+            ax, ay, az, ph = _add_near(xi, yi, zi, ihs[s], xs[a:b], ys[a:b], zs[a:b], ms[a:b], ihs[a:b],
+                                       s - a, ax, ay, az, ph)
         i = order[s]
         acc[i, 0] = fx + ax
         acc[i, 1] = fy + ay
@@ -350,7 +428,7 @@ def _brute_block(R, xs, ys, zs, ms, hs, h4s, box, order, want_phi, acc, phi, run
             phi[i] = fp + ph
 
 
-def _brute(xs, ys, zs, ms, hs, h4s, box, order, want_phi, acc, phi):
+def _brute(xs, ys, zs, ms, ihs, box, order, want_phi, acc, phi):
     """Direct sum over all pairs, parallel over the blocks of particles (in Morton order)."""
     nb = box.shape[0]
     for R in prange(nb):
@@ -358,8 +436,7 @@ def _brute(xs, ys, zs, ms, hs, h4s, box, order, want_phi, acc, phi):
         runs_e = np.empty(nb, np.int64)
         near_s = np.empty(nb, np.int64)
         near_e = np.empty(nb, np.int64)
-        _brute_block(R, xs, ys, zs, ms, hs, h4s, box, order, want_phi, acc, phi, runs_s, runs_e, near_s,
-                     near_e)
+        _brute_block(R, xs, ys, zs, ms, ihs, box, order, want_phi, acc, phi, runs_s, runs_e, near_s, near_e)
 
 
 _brute_serial, _brute_parallel = serial_and_parallel(_brute, fastmath=_SUMS)
@@ -369,9 +446,8 @@ def _brute_sum(px, py, pz, m, h, want_phi, acc, phi, parallel):
     """The brute-force sum of particles in any order: sorted, summed, written back in their order."""
     order = _morton_order(px, py, pz)
     xs, ys, zs, ms, hs = (np.ascontiguousarray(a[order]) for a in (px, py, pz, m, h))
-    h4s = 4.0 * hs * hs
-    box = _block_boxes(xs, ys, zs, h4s, _BRUTE_BLOCK)
-    (_brute_parallel if parallel else _brute_serial)(xs, ys, zs, ms, hs, h4s, box, order, bool(want_phi),
+    box = _block_boxes(xs, ys, zs, 4.0 * hs * hs, _BRUTE_BLOCK)
+    (_brute_parallel if parallel else _brute_serial)(xs, ys, zs, ms, 1.0 / hs, box, order, bool(want_phi),
                                                      acc, phi)
 
 
