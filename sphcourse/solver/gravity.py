@@ -388,20 +388,66 @@ def _add_far(xi, yi, zi, xv, yv, zv, mv, fx, fy, fz, fp):
     return fx, fy, fz, fp
 
 
+@jit
+def _particle_plan(xi, yi, zi, h4i, box, n, near_s, near_e, nn, far_s, far_e, close_s, close_e):
+    """Split the near runs of a block for one particle at (xi, yi, zi) with (2 h_i)^2 = ``h4i``.
+
+    Each block of a near run whose box is farther from the particle than 2 max(h_i, h_C)
+    (margin 1e-12) goes to the particle's far runs [far_s, far_e), the others to its close
+    runs [close_s, close_e); returns their numbers. A block near to block R is often far from
+    most of R's particles: on the Plummer sphere of ``python -m benchmarks.gravity`` this halves
+    the pairs that take the softened law.
+    """
+    size = _BRUTE_BLOCK
+    nf = 0
+    nc = 0
+    last = -1
+    for q in range(nn):
+        for C in range(near_s[q] // size, (near_e[q] + size - 1) // size):
+            ex = max(box[C, 0] - xi, 0.0, xi - box[C, 3])
+            ey = max(box[C, 1] - yi, 0.0, yi - box[C, 4])
+            ez = max(box[C, 2] - zi, 0.0, zi - box[C, 5])
+            d2 = ex * ex + ey * ey + ez * ez
+            start = C * size
+            end = min(n, start + size)
+            if d2 * (1.0 - 1e-12) > max(h4i, box[C, 6]):
+                if last == 0 and far_e[nf - 1] == start:
+                    far_e[nf - 1] = end
+                else:
+                    far_s[nf] = start
+                    far_e[nf] = end
+                    nf += 1
+                last = 0
+            else:
+                if last == 1 and close_e[nc - 1] == start:
+                    close_e[nc - 1] = end
+                else:
+                    close_s[nc] = start
+                    close_e[nc] = end
+                    nc += 1
+                last = 1
+    return nf, nc
+
+
 @jit(fastmath=_SUMS)
-def _brute_block(R, xs, ys, zs, ms, ihs, box, order, want_phi, acc, phi, runs_s, runs_e, near_s, near_e):
+def _brute_block(R, xs, ys, zs, ms, ihs, box, order, want_phi, acc, phi, work):
     """Acceleration and potential of the particles of block R (see the comment above).
 
-    A function of its own, called by the serial and the parallel loop: the same compiled
-    code, so both give bitwise the same numbers.
+    ``work`` is scratch space, 8 rows of one slot per block. A function of its own, called by
+    the serial and the parallel loop: the same compiled code, so both give bitwise the same
+    numbers.
     """
     n = xs.size
     size = _BRUTE_BLOCK                 # a constant of the compiled code
+    runs_s, runs_e, near_s, near_e, far_s, far_e, close_s, close_e = work
     nr, nn = _block_plan(R, box, n, runs_s, runs_e, near_s, near_e)
     for s in range(R * size, min(n, (R + 1) * size)):
         xi = xs[s]
         yi = ys[s]
         zi = zs[s]
+        hi = 1.0 / ihs[s]
+        nf, nc = _particle_plan(xi, yi, zi, 4.0 * hi * hi, box, n, near_s, near_e, nn,
+                                far_s, far_e, close_s, close_e)
         fx = 0.0                        # the far runs: Newtonian, no branch (vectorised)
         fy = 0.0
         fz = 0.0
@@ -410,14 +456,18 @@ def _brute_block(R, xs, ys, zs, ms, ihs, box, order, want_phi, acc, phi, runs_s,
             a = runs_s[q]
             b = runs_e[q]
             fx, fy, fz, fp = _add_far(xi, yi, zi, xs[a:b], ys[a:b], zs[a:b], ms[a:b], fx, fy, fz, fp)
-        # the near runs: Newtonian or softened, chosen pair by pair without a branch
+        for q in range(nf):             # the blocks far from this particle though near to R
+            a = far_s[q]
+            b = far_e[q]
+            fx, fy, fz, fp = _add_far(xi, yi, zi, xs[a:b], ys[a:b], zs[a:b], ms[a:b], fx, fy, fz, fp)
+        # the close runs: Newtonian or softened, chosen pair by pair without a branch
         ax = 0.0
         ay = 0.0
         az = 0.0
         ph = 0.0
-        for q in range(nn):
-            a = near_s[q]
-            b = near_e[q]
+        for q in range(nc):
+            a = close_s[q]
+            b = close_e[q]
             ax, ay, az, ph = _add_near(xi, yi, zi, ihs[s], xs[a:b], ys[a:b], zs[a:b], ms[a:b], ihs[a:b],
                                        s - a, ax, ay, az, ph)
         i = order[s]
@@ -432,11 +482,8 @@ def _brute(xs, ys, zs, ms, ihs, box, order, want_phi, acc, phi):
     """Direct sum over all pairs, parallel over the blocks of particles (in Morton order)."""
     nb = box.shape[0]
     for R in prange(nb):
-        runs_s = np.empty(nb, np.int64)
-        runs_e = np.empty(nb, np.int64)
-        near_s = np.empty(nb, np.int64)
-        near_e = np.empty(nb, np.int64)
-        _brute_block(R, xs, ys, zs, ms, ihs, box, order, want_phi, acc, phi, runs_s, runs_e, near_s, near_e)
+        work = np.empty((8, nb), np.int64)
+        _brute_block(R, xs, ys, zs, ms, ihs, box, order, want_phi, acc, phi, work)
 
 
 _brute_serial, _brute_parallel = serial_and_parallel(_brute, fastmath=_SUMS)
