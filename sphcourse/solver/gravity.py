@@ -131,21 +131,6 @@ def _phi_one(r, h):
     return (R2 * (4.0 / 3.0 + R * (-1.0 + R * (0.3 - R / 30.0))) - 1.6 + 1.0 / (15.0 * R)) / h
 
 
-@jit(inline="always")
-def _softened_pair(r2, hi, hj):
-    """Symmetrised force factor g = phi'_sym / r and potential phi_sym of one close pair.
-
-    For r = 0 the force factor is 0 (no force between coincident particles).
-    """
-    r = math.sqrt(r2)
-    p = 0.5 * (_phi_one(r, hi) + _phi_one(r, hj))
-    if r2 > 0.0:
-        g = 0.5 * (_dphidr_one(r, hi) + _dphidr_one(r, hj)) / r
-    else:
-        g = 0.0
-    return g, p
-
-
 @jit
 def _dphidr_array(r, h, out):
     for k in range(r.size):
@@ -223,17 +208,17 @@ def softened_phi(r: ArrayLike, h: ArrayLike) -> np.ndarray:
 #
 # A direct sum over j of the Newtonian law alone vectorises (one square root and one divide
 # per pair, four pairs per AVX2 instruction), but only with reassociation allowed
-# (SUM_FASTMATH) and without branches; the softened law of the close pairs needs branches.
-# So the particles are put in Morton order and cut into blocks of _BRUTE_BLOCK consecutive
-# ones, each with its bounding box and largest h. For every block R of particles i, each
-# block C is either far — the boxes are farther apart than 2 max(h_R, h_C) (with a margin
-# of 1e-12 for rounding), so every pair is Newtonian — or near. The far blocks, merged
-# into runs of consecutive blocks, are summed by the branch-free vectorised loop; the near
-# blocks by the exact per-pair law (Newtonian or softened, decided pair by pair). Each sum is
-# in a fixed order: the result does not depend on the thread count. Small blocks put fewer
-# far pairs on the exact path (their boxes hug the particles) at the price of more, shorter
-# runs; 8 was the fastest of 8, 16, 32 and 64 on the planets and the Plummer sphere of
-# ``python -m benchmarks.gravity``.
+# (SUM_FASTMATH) and with the run passed as array views (_add_far). The softened law of the
+# close pairs is written without branches too (_add_near: all forms computed, the right one
+# selected), but costs about four times as much per pair. So the particles are put in Morton
+# order and cut into blocks of _BRUTE_BLOCK consecutive ones, each with its bounding box and
+# largest h. For every block R of particles i, each block C is either far — the boxes are
+# farther apart than 2 max(h_R, h_C) (with a margin of 1e-12 for rounding), so every pair is
+# Newtonian — or near. Far blocks, merged into runs of consecutive blocks, go to _add_far.
+# The near blocks are split again for each particle i of R, by the distance from i to the
+# block's box, into far ones (_add_far) and close ones (_add_near). Each sum is in a fixed
+# order: the result does not depend on the thread count. 8 was the fastest block size of
+# 4, 8 and 16 on the planets and the Plummer sphere of ``python -m benchmarks.gravity``.
 _BRUTE_BLOCK = 8
 _SUMS = set(SUM_FASTMATH)
 
@@ -327,7 +312,7 @@ def _add_near(xi, yi, zi, ihi, xv, yv, zv, mv, ihv, me, fx, fy, fz, fp):
     (h <= r < 2h) forms are all computed, for h_i and for h_j, and the right one of each is
     selected. The particle itself adds no force (its separation is 0) and its potential is
     masked out; a coincident distinct particle adds the softened potential at r = 0 and no
-    force, as :func:`_softened_pair`.
+    force.
     """
     ihi3 = ihi * ihi * ihi
     for t in range(xv.size):
@@ -736,8 +721,8 @@ def _walk_group(gk, node, skip, start, end, quadrupole, lst, rs, re):
 
     A node is accepted for the whole group when it passes the opening test from
     the point of the group's bounding sphere nearest to it, hence for every
-    particle of the group. Returns ``(nl, nr)``: the nodes ``lst[:nl]`` (centre
-    of mass, mass, quadrupole) and the runs ``rs[:nr]:re[:nr]`` of particles
+    particle of the group. Returns ``(nl, nr)``: the nodes ``lst[:, :nl]`` (centre
+    of mass, mass, quadrupole; one row per quantity) and the runs ``rs[:nr]:re[:nr]`` of particles
     (adjacent leaves merged) to sum directly.
     """
     nn = skip.size
@@ -757,10 +742,10 @@ def _walk_group(gk, node, skip, start, end, quadrupole, lst, rs, re):
         lim = max(node[k, 4], hg2 + node[k, 5]) + rg
         if d2 > lim * lim:
             for col in range(4):
-                lst[nl, col] = node[k, col]
+                lst[col, nl] = node[k, col]
             if quadrupole:
                 for col in range(6):
-                    lst[nl, 4 + col] = node[k, 8 + col]
+                    lst[4 + col, nl] = node[k, 8 + col]
             nl += 1
             k = skip[k]
         elif skip[k] == k + 1:
@@ -776,36 +761,30 @@ def _walk_group(gk, node, skip, start, end, quadrupole, lst, rs, re):
     return nl, nr
 
 
-@jit(inline="always")
-def _add_monopoles(xi, yi, zi, lst, nl, ax, ay, az, ph):
-    """Add the monopoles of the accepted nodes ``lst[:nl]`` to the sums of one particle."""
-    for q in range(nl):
-        dx = xi - lst[q, 0]
-        dy = yi - lst[q, 1]
-        dz = zi - lst[q, 2]
-        inv_r = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
-        mr = lst[q, 3] * inv_r
-        f = mr * inv_r * inv_r
-        ax -= f * dx
-        ay -= f * dy
-        az -= f * dz
-        ph -= mr
-    return ax, ay, az, ph
-
-
-@jit(inline="always")
-def _add_quadrupoles(xi, yi, zi, lst, nl, ax, ay, az, ph):
-    """Add monopole and quadrupole of the accepted nodes ``lst[:nl]`` to the sums of one particle."""
-    for q in range(nl):
-        dx = xi - lst[q, 0]
-        dy = yi - lst[q, 1]
-        dz = zi - lst[q, 2]
+@jit(fastmath=_SUMS)
+def _add_quadrupoles(xi, yi, zi, lst, ax, ay, az, ph):
+    """Add monopole and quadrupole of the accepted nodes (the columns of ``lst``: centre of
+    mass, mass, Qxx, Qyy, Qzz, Qxy, Qxz, Qyz) to the sums of one particle."""
+    cx = lst[0]
+    cy = lst[1]
+    cz = lst[2]
+    cm = lst[3]
+    qxx = lst[4]
+    qyy = lst[5]
+    qzz = lst[6]
+    qxy = lst[7]
+    qxz = lst[8]
+    qyz = lst[9]
+    for q in range(cx.size):
+        dx = xi - cx[q]
+        dy = yi - cy[q]
+        dz = zi - cz[q]
         inv_r2 = 1.0 / (dx * dx + dy * dy + dz * dz)
         inv_r = math.sqrt(inv_r2)
-        mr = lst[q, 3] * inv_r
-        qx = lst[q, 4] * dx + lst[q, 7] * dy + lst[q, 8] * dz
-        qy = lst[q, 7] * dx + lst[q, 5] * dy + lst[q, 9] * dz
-        qz = lst[q, 8] * dx + lst[q, 9] * dy + lst[q, 6] * dz
+        mr = cm[q] * inv_r
+        qx = qxx[q] * dx + qxy[q] * dy + qxz[q] * dz
+        qy = qxy[q] * dx + qyy[q] * dy + qyz[q] * dz
+        qz = qxz[q] * dx + qyz[q] * dy + qzz[q] * dz
         inv_r5 = inv_r * inv_r2 * inv_r2
         rqr = (dx * qx + dy * qy + dz * qz) * inv_r5
         f = (mr + 2.5 * rqr) * inv_r2
@@ -816,64 +795,38 @@ def _add_quadrupoles(xi, yi, zi, lst, nl, ax, ay, az, ph):
     return ax, ay, az, ph
 
 
-@jit(inline="always")
-def _add_direct(s, xs, ys, zs, ms, hs, h4s, rs, re, nr, ax, ay, az, ph):
-    """Add the exact softened pair law of the runs ``rs[:nr]:re[:nr]`` to the sums of particle ``s``.
-
-    ``s`` is a position in tree order; the particle itself is left out.
-    """
-    xi = xs[s]
-    yi = ys[s]
-    zi = zs[s]
-    hi = hs[s]
-    h4i = h4s[s]
-    for q in range(nr):
-        for t in range(rs[q], re[q]):
-            dx = xi - xs[t]
-            dy = yi - ys[t]
-            dz = zi - zs[t]
-            r2 = dx * dx + dy * dy + dz * dz
-            if r2 >= h4i and r2 >= h4s[t]:
-                inv_r = 1.0 / math.sqrt(r2)
-                mr = ms[t] * inv_r
-                f = mr * inv_r * inv_r
-                ax -= f * dx
-                ay -= f * dy
-                az -= f * dz
-                ph -= mr
-            elif t != s:
-                g, p = _softened_pair(r2, hi, hs[t])
-                f = ms[t] * g
-                ax -= f * dx
-                ay -= f * dy
-                az -= f * dz
-                ph += ms[t] * p
-    return ax, ay, az, ph
-
-
 @jit
-def _walk_chunk(c, xs, ys, zs, ms, hs, h4s, order, start, end, skip, node, groups, n_chunks,
+def _walk_chunk(c, xs, ys, zs, ms, ihs, order, start, end, skip, node, groups, n_chunks,
                 quadrupole, want_phi, acc, phi):
     """Walk the groups c, c + n_chunks, ... and write acc/phi of their particles.
 
     ``node[k]`` holds: centre of mass (3), mass, max(side/theta, 2 h_max + b_max),
     b_max, h_max, side, quadrupole (6). Each particle's sum is the multipoles of
     its group's accepted nodes, then the direct sum over the opened leaves, in
-    that order.
+    that order; both are the vectorised loops of the brute-force sum (node lists
+    and runs passed as array views), the leaves with the branch-free softened law.
     """
     nn = skip.size
-    lst = np.empty((nn, 10))            # accepted nodes: com, mass, quadrupole
+    lst = np.empty((10, nn))            # accepted nodes: com, mass, quadrupole (one row each)
     rs = np.empty(nn, np.int64)         # runs of particles to sum directly
     re = np.empty(nn, np.int64)
     for gi in range(c, groups.size, n_chunks):
         gk = groups[gi]
         nl, nr = _walk_group(gk, node, skip, start, end, quadrupole, lst, rs, re)
         for s in range(start[gk], end[gk]):
+            xi = xs[s]
+            yi = ys[s]
+            zi = zs[s]
             if quadrupole:
-                ax, ay, az, ph = _add_quadrupoles(xs[s], ys[s], zs[s], lst, nl, 0.0, 0.0, 0.0, 0.0)
+                ax, ay, az, ph = _add_quadrupoles(xi, yi, zi, lst[:, :nl], 0.0, 0.0, 0.0, 0.0)
             else:
-                ax, ay, az, ph = _add_monopoles(xs[s], ys[s], zs[s], lst, nl, 0.0, 0.0, 0.0, 0.0)
-            ax, ay, az, ph = _add_direct(s, xs, ys, zs, ms, hs, h4s, rs, re, nr, ax, ay, az, ph)
+                ax, ay, az, ph = _add_far(xi, yi, zi, lst[0, :nl], lst[1, :nl], lst[2, :nl], lst[3, :nl],
+                                          0.0, 0.0, 0.0, 0.0)
+            for q in range(nr):
+                a = rs[q]
+                b = re[q]
+                ax, ay, az, ph = _add_near(xi, yi, zi, ihs[s], xs[a:b], ys[a:b], zs[a:b], ms[a:b], ihs[a:b],
+                                           s - a, ax, ay, az, ph)
             i = order[s]
             acc[i, 0] = ax
             acc[i, 1] = ay
@@ -882,7 +835,7 @@ def _walk_chunk(c, xs, ys, zs, ms, hs, h4s, order, start, end, skip, node, group
                 phi[i] = ph
 
 
-def _walk(xs, ys, zs, ms, hs, h4s, order, start, end, skip, node, groups, n_chunks,
+def _walk(xs, ys, zs, ms, ihs, order, start, end, skip, node, groups, n_chunks,
           quadrupole, want_phi, acc, phi):
     """Group walk in parallel over chunks of groups.
 
@@ -891,7 +844,7 @@ def _walk(xs, ys, zs, ms, hs, h4s, order, start, end, skip, node, groups, n_chun
     depend on the threads.
     """
     for c in prange(n_chunks):
-        _walk_chunk(c, xs, ys, zs, ms, hs, h4s, order, start, end, skip, node, groups,
+        _walk_chunk(c, xs, ys, zs, ms, ihs, order, start, end, skip, node, groups,
                     n_chunks, quadrupole, want_phi, acc, phi)
 
 
@@ -1029,7 +982,7 @@ def tree_gravity(x: ArrayLike, m: ArrayLike, h: ArrayLike, G: float = G_SI, pote
     # interactions per particle at theta = 0.5, growing like 1/theta^2 or so)
     work = n * min(n, 1000.0 / max(theta, 0.1) ** 2)
     fn = _walk_parallel if _use_parallel(n, work) else _walk_serial
-    fn(xs, ys, zs, ms, hs, 4.0 * hs * hs, order, start, end, skip, node, groups, n_chunks,
+    fn(xs, ys, zs, ms, 1.0 / hs, order, start, end, skip, node, groups, n_chunks,
        bool(quadrupole), bool(potential), acc, phi)
     return _finish(acc, phi, d, G, potential)
 
