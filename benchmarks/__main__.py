@@ -305,6 +305,8 @@ def _md_threads(s3):
 
 def _md_gravity(g):
     """The self-gravity tables: pair rates against references, tree against brute force, threads."""
+    from benchmarks.gravity import _newtonian_lines, planet_crossover_table
+
     p, tr, th = g["pair_rate"], g["tree"], g["threads"]
     lines = [
         f"**(a, b) Brute-force pair rate, N = {p['n']}, {p['threads']} threads "
@@ -319,6 +321,7 @@ def _md_gravity(g):
         *([f"| the same, every fast-math flag | {p['plummer_fastmath_pairs_per_s'] / 1e6:.1f} | "
            f"{p['ratio_vs_fastmath']:.2f} |"] if "ratio_vs_fastmath" in p else []),
         f"| 1/sqrt(x) sum (sqrt + divide) | {p['rsqrt_per_s'] / 1e6:.1f} | {p['ratio_vs_rsqrt']:.2f} |",
+        *_newtonian_lines(p),
         "",
         f"**(c) Tree vs brute force, Plummer sphere, N = {tr['n']}** "
         f"(brute force: {tr['brute_time_s']:.2f} s, one run)", "",
@@ -333,8 +336,6 @@ def _md_gravity(g):
     for r in th["rows"]:
         lines.append(f"| {r['n']} | {r['one_thread_s']:.3f} | {r['two_threads_s']:.3f} | "
                      f"{r['speedup']:.2f}x |")
-    from benchmarks.gravity import planet_crossover_table
-
     crossover = planet_crossover_table(g)
     return lines + ([""] + crossover[:-1] if crossover else [])
 

@@ -130,12 +130,16 @@ def bench_pair_rate(n, repeats):
     cols = [np.ascontiguousarray(x[:, k]) for k in range(3)]
     acc = np.zeros((n, 3))
     eps2 = float(np.median(h)) ** 2
+    h_tiny = np.full(n, 1e-9 * float(h.min()))
     xs = np.random.default_rng(0).uniform(1.0, 2.0, 1 << 15)   # 256 KiB: stays in cache
     reps = max(1, int(n * n / xs.size))                        # about as many elements as pairs
     out = np.zeros(64)
     fns = {
         "library": lambda: brute_gravity(x, m, h, G=1.0, potential=False),
         "library_with_phi": lambda: brute_gravity(x, m, h, G=1.0, potential=True),
+        # every pair Newtonian (h far below any separation): no pair takes the softened law,
+        # so this is the ceiling of the library's method on these positions
+        "library_newtonian": lambda: brute_gravity(x, m, h_tiny, G=1.0, potential=False),
         "plummer": lambda: plummer_reference(*cols, m, eps2, acc),
         "plummer_fastmath": lambda: plummer_fastmath(*cols, m, eps2, acc),
         "rsqrt": lambda: rsqrt_sum(xs, reps, out.size, out),
@@ -144,7 +148,8 @@ def bench_pair_rate(n, repeats):
         fn()
     med, times = _alternate(fns, repeats)
     pairs = n * n
-    rates = {k: pairs / med[k] for k in ("library", "library_with_phi", "plummer", "plummer_fastmath")}
+    rates = {k: pairs / med[k] for k in ("library", "library_with_phi", "library_newtonian", "plummer",
+                                         "plummer_fastmath")}
     rates["rsqrt"] = xs.size * reps / med["rsqrt"]
     return {
         "n": n, "threads": numba.get_num_threads(), "repeats": repeats,
@@ -153,6 +158,8 @@ def bench_pair_rate(n, repeats):
         "plummer_pairs_per_s": rates["plummer"],
         "plummer_fastmath_pairs_per_s": rates["plummer_fastmath"],
         "ratio_vs_fastmath": rates["library"] / rates["plummer_fastmath"],
+        "library_newtonian_pairs_per_s": rates["library_newtonian"],
+        "newtonian_ratio_vs_fastmath": rates["library_newtonian"] / rates["plummer_fastmath"],
         "rsqrt_per_s": rates["rsqrt"],
         "ratio_vs_plummer": rates["library"] / rates["plummer"],
         "ratio_with_phi_vs_plummer": rates["library_with_phi"] / rates["plummer"],
@@ -286,6 +293,7 @@ def markdown(d) -> str:
         f"({ok[met['brute_vs_fastmath']]}) |",
         f"| 1/sqrt(x) sum (sqrt + divide) | {p['rsqrt_per_s'] / 1e6:.1f} | "
         f"{p['ratio_vs_rsqrt']:.2f} | >= {TARGETS['brute_vs_rsqrt']} ({ok[met['brute_vs_rsqrt']]}) |",
+        *_newtonian_lines(p),
         "",
         f"**(c) Tree vs brute force, Plummer sphere, N = {tr['n']}** "
         f"(brute force: {tr['brute_time_s']:.2f} s, one run)",
@@ -313,6 +321,17 @@ def markdown(d) -> str:
     lines += ["", f"Target: >= {TARGETS['parallel_speedup']}x ({ok[met['parallel_speedup']]}).", ""]
     lines += planet_crossover_table(d)
     return "\n".join(lines)
+
+
+def _newtonian_lines(p) -> list[str]:
+    """The ceiling line of (a): the library with every pair Newtonian (absent in old results)."""
+    if "library_newtonian_pairs_per_s" not in p:
+        return []
+    return ["", f"The library with h far below every separation, so that no pair takes the softened "
+            f"law: {p['library_newtonian_pairs_per_s'] / 1e6:.1f}e6 pairs/s, "
+            f"{p['newtonian_ratio_vs_fastmath']:.2f} of the fast-math loop. That is the ceiling of the "
+            f"library's method on these positions: every close pair (softened, branch-free) costs "
+            f"several Newtonian ones."]
 
 
 def planet_crossover_table(d) -> list[str]:
