@@ -265,3 +265,40 @@ def test_small_search_gives_the_parallel_search_lists_entry_for_entry(dim, gathe
             one, off, idx = _small_cell_lists(x, h, 2.0, max(64, 2 * n), gather,
                                               np.empty(0, index_type(n)), True)
             assert one and np.array_equal(off, want[0]) and np.array_equal(idx, want[1])
+
+
+@pytest.mark.parametrize("dim", [1, 2, 3])
+@pytest.mark.parametrize("spread", ["h within 1.5x", "a few large h", "borderline lattice"])
+def test_symmetric_lists_from_gather_lists_match_the_search(dim, spread, two_threads):
+    """symmetric_from_gather (the lists the h-solve hands to the force effects) gives the
+    neighbour sets of neighbour_lists at h, from gather lists at any h_search >= h; no
+    duplicates; the same arrays for 1 and 2 threads; h above h_search is refused."""
+    from sphcourse.solver.neighbours import neighbour_lists, symmetric_from_gather
+
+    rng = np.random.default_rng(dim)
+    n = 2500                                           # above PARALLEL_MIN_N: the parallel path
+    if spread == "borderline lattice":                 # pairs at exactly r = 2 h, equal h (ties)
+        k = round(n ** (1 / dim))
+        s = np.arange(k) * 0.25
+        x = np.stack([g.ravel() for g in np.meshgrid(*([s] * dim), indexing="ij")], axis=1)
+        x = np.concatenate([x, x[:3]])                 # coincident particles too
+        h = np.full(x.shape[0], 0.25)
+    elif spread == "h within 1.5x":
+        x, h = spread_h_distribution(dim, n, 0, seed=dim)
+        h = h * rng.uniform(1.0, 1.45, h.size)
+    else:
+        x, h = spread_h_distribution(dim, n, 30, seed=dim)
+    for h_search in (h, h * rng.uniform(1.0, 1.3, h.size)):
+        gather = neighbour_lists(x, h_search, 2.0, "cell", gather=True)
+        got = {}
+        for threads in (1, 2):
+            assert threads_used(threads) == threads
+            got[threads] = symmetric_from_gather(x, h, gather, h_search, 2.0)
+        one = got[1]
+        assert np.array_equal(one.offsets, got[2].offsets) and np.array_equal(one.idx, got[2].idx)
+        ref = neighbour_lists(x, h, 2.0, "brute")
+        sets = as_list_sets(one)
+        assert sets == as_list_sets(ref)
+        assert one.idx.size == sum(len(s) for s in sets) and one.idx.dtype == ref.idx.dtype
+    with pytest.raises(ValueError, match="h_search >= h"):
+        symmetric_from_gather(x, h * 1.01, gather, h_search, 2.0)

@@ -74,6 +74,28 @@ def test_variable_h_in_a_run_and_lists_rebuilt():
     assert rep["evaluations"] == 4 and rep["unconverged_max"] == 0
 
 
+@pytest.mark.parametrize("margin", (1.0, 1.15, 1.3))
+def test_force_lists_come_from_the_h_solve(margin):
+    """Without a skin the pressure force gets the h-solve's lists (derived, no search), with the
+    same forces as with searched lists (a tiny skin makes the engine search) to round-off;
+    margin 1.0 makes every growing h outgrow its gather list: solved again, the same h."""
+    x = lattice(12, 3, jitter=0.05)
+    x[:, 0] = x[:, 0] ** 2
+
+    def scene(skin):
+        return Scene("blob", Particles(x=x, m=1.0 / len(x), h=0.1, e=1.0),
+                     [("density_h_solve", {"eta": 1.2, "margin": margin}), "ideal_gas", "pressure_force",
+                      "monaghan_viscosity"], TimeControl(dt=1e-4, n_steps=3), neighbour_skin=skin)
+    derived, searched = run(scene(0.0)), run(scene(1e-9))
+    s0, s1 = derived.summary(), searched.summary()
+    assert s0["neighbour_lists_derived"] == 4 and s0["neighbour_lists_built"] == 0
+    assert s1["neighbour_lists_derived"] == 0 and s1["neighbour_lists_built"] >= 1
+    for f in ("h", "rho", "x", "v", "e", "dvdt", "dedt"):
+        np.testing.assert_allclose(derived.state[f], searched.state[f], rtol=1e-11, atol=1e-13, err_msg=f)
+    if margin == 1.0:
+        assert s0["effect_reports"]["density_h_solve"]["rebuilds"] > 0
+
+
 def _effects(x, v, m, h, e, nbrs, kernel, dim):
     from sphcourse.solver.effects.density import density_sum
     from sphcourse.solver.effects.eos import ideal_gas

@@ -433,7 +433,7 @@ class RunResult:
     #: adaptive runs: how many steps each limit set ("courant", "acceleration", "dt_max")
     dt_limited_by: dict = field(default_factory=dict)
     #: (lists built, lists used): with a Verlet skin the first is smaller
-    neighbour_builds: tuple = (0, 0)
+    neighbour_builds: tuple = (0, 0, 0)
     #: why the run ended early (stop rule), or None if it ran to its end
     stopped_by: str | None = None
 
@@ -469,6 +469,8 @@ class RunResult:
             "stopped_by": self.stopped_by or "end of time control",
             "neighbour_lists_built": self.neighbour_builds[0],
             "neighbour_lists_used": self.neighbour_builds[1],
+            # lists an effect that changed h gave without a search (the h-solve's, Effect.lists_after)
+            "neighbour_lists_derived": self.neighbour_builds[2] if len(self.neighbour_builds) > 2 else 0,
             "fields_allocated": self.allocated,
             "wall_time_s": self.wall_time,
             "wall_time_per_part_s": self.timings,
@@ -952,6 +954,7 @@ class _NeighbourCache:
     h: np.ndarray | None = None
     builds: int = 0
     uses: int = 0
+    derived: int = 0
 
 
 @dataclass
@@ -1012,11 +1015,22 @@ class _Run:
     good: dict = field(default_factory=dict)
     bounds: _Bounds | None = None
 
-    def neighbours(self):
-        """Current neighbour lists: rebuilt unless the skin still covers every needed pair."""
+    def neighbours(self, h_from=None):
+        """Current neighbour lists: rebuilt unless the skin still covers every needed pair.
+
+        ``h_from`` is the effect that last wrote h in this evaluation (or None). Without a
+        skin, the lists it offers (:meth:`Effect.lists_after`: the h-solve derives them from
+        its own gather lists) are taken instead of a new search.
+        """
         lists, state, plan = self.lists, self.state, self.plan
         skin = self.scene.neighbour_skin
         lists.uses += 1
+        if skin == 0 and h_from is not None:
+            offered = h_from.lists_after(state, plan.search_radius_factor)
+            if offered is not None:
+                lists.nbrs = offered
+                lists.derived += 1
+                return offered
         if lists.nbrs is not None and skin > 0:
             moved = float(np.max(np.abs(state["x"] - lists.x).sum(axis=1)))   # >= |dx|
             if (moved <= 0.25 * skin * plan.search_radius_factor * float(lists.h.min())
@@ -1037,14 +1051,17 @@ class _Run:
         for f in plan.derivative_fields:
             state[f][...] = 0.0
         nbrs = None
+        h_from = None                   # the effect that last wrote h
         for k, eff in enumerate(self.scene.effects):
             if k == plan.first_list_at or k in plan.rebuild_before:   # first user, or h changed
                 t0 = time.perf_counter()
-                nbrs = self.neighbours()
+                nbrs = self.neighbours(h_from)
                 timings["neighbour_search"] += time.perf_counter() - t0
             t0 = time.perf_counter()
             eff.compute(state, nbrs, self.ctx)
             timings[eff.name] += time.perf_counter() - t0
+            if "h" in eff.provides:
+                h_from = eff
         self.evaluating += time.perf_counter() - t_eval
 
     def record(self):
@@ -1240,7 +1257,7 @@ def _finish(r, wall0):
                      history=history, timings=r.timings, wall_time=wall,
                      allocated=plan.fields + plan.derivative_fields, snapshots=r.snapshots,
                      dt_limited_by=r.limiter if r.scene.time.adaptive else {},
-                     neighbour_builds=(r.lists.builds, r.lists.uses), stopped_by=r.stopped_by)
+                     neighbour_builds=(r.lists.builds, r.lists.uses, r.lists.derived), stopped_by=r.stopped_by)
 
 
 def run(scene: Scene, check: bool = True, progress: Callable[[int, float], object] | None = None,

@@ -1038,3 +1038,115 @@ def neighbour_lists(x: ArrayLike, h: ArrayLike, support: float = 2.0, method: st
         offsets, idx = _pairs_to_lists(n, pairs.i, pairs.j, x, h, float(support), bool(gather))
         idx = idx.astype(index_type(n))
     return Neighbours(offsets, idx)
+
+
+# --- symmetric lists from the gather lists of the smoothing-length solve ----------------------
+#
+# The h-solve (effects.density) finds h_i on gather lists built with a larger search length
+# H_i >= h_i (every j with r_ij <= support H_i). The force effects after it need the
+# symmetric lists, r_ij <= support (h_i + h_j) / 2 <= support max(h_i, h_j): every such pair
+# is in the gather list of the particle with the larger h (and, for equal h, in both). So each
+# pair is taken from the list of its "owner" — the larger h, ties to the smaller index — and
+# entered in both lists: no second search.
+def _owned_pairs(x, h, off, idx, support, keep, own):
+    """keep[k]: entry k of the gather lists is a symmetric pair owned by its list's particle;
+    own[i]: how many entries i keeps. Branch-free (the owner test is a coin toss for the
+    branch predictor)."""
+    n = off.size - 1
+    d = x.shape[1]
+    half = 0.5 * support
+    for i in prange(n):
+        hi = h[i]
+        c = 0
+        for k in range(off[i], off[i + 1]):
+            j = idx[k]
+            hj = h[j]
+            rad = half * (hi + hj)              # the test of _scan, in the same arithmetic
+            acc = 0.0
+            for a in range(d):
+                e = x[i, a] - x[j, a]
+                acc += e * e
+            ok = ((hi > hj) | ((hi == hj) & (i < j))) & (acc <= rad * rad)
+            keep[k] = ok
+            c += ok
+        own[i] = c
+
+
+_owned_pairs_serial, _owned_pairs_parallel = serial_and_parallel(_owned_pairs)
+
+
+def _fill_owned(off, idx, keep, offsets, out):
+    """Each particle's owned pairs at the start of its symmetric list, in gather-list order."""
+    n = off.size - 1
+    for i in prange(n):
+        p = offsets[i]
+        for k in range(off[i], off[i + 1]):
+            if keep[k]:                         # (a write past the owned pairs could land in
+                out[p] = idx[k]                 # the next particle's list: no branch-free trick)
+                p += 1
+
+
+_fill_owned_serial, _fill_owned_parallel = serial_and_parallel(_fill_owned)
+
+
+@jit
+def _symmetric_offsets(idx, keep, own, offsets):
+    """offsets of the symmetric lists: own[i] owned pairs plus those owned by others; returns
+    where each particle's pairs owned by others start."""
+    n = own.size
+    theirs = np.zeros(n, np.int64)
+    for k in range(idx.size):
+        theirs[idx[k]] += keep[k]
+    offsets[0] = 0
+    for i in range(n):
+        offsets[i + 1] = offsets[i] + own[i] + theirs[i]
+    fill = np.empty(n, np.int64)
+    for i in range(n):
+        fill[i] = offsets[i] + own[i]
+    return fill
+
+
+@jit
+def _fill_theirs(off, idx, keep, fill, out):
+    """Then the particles that own a pair with j, in ascending index (serial: a scatter)."""
+    n = off.size - 1
+    for i in range(n):
+        for k in range(off[i], off[i + 1]):
+            if keep[k]:
+                j = idx[k]
+                out[fill[j]] = i
+                fill[j] += 1
+
+
+def symmetric_from_gather(x: ArrayLike, h: ArrayLike, gather_lists: Neighbours, h_search: ArrayLike,
+                          support: float = 2.0) -> Neighbours:
+    """The symmetric lists of :func:`neighbour_lists` at ``h``, from gather lists at ``h_search``.
+
+    ``gather_lists`` must be ``neighbour_lists(x, h_search, support, gather=True)`` with
+    ``h <= h_search`` for every particle (as the smoothing-length solve leaves them). Each
+    pair r_ij <= support (h_i + h_j) / 2 lies in the gather list of the particle with the
+    larger h, which enters it in both lists. The neighbour sets are those of
+    ``neighbour_lists(x, h, support)`` (a test compares them); the order within a list differs.
+
+    Raises
+    ------
+    ValueError
+        If some h exceeds its h_search (the gather lists could then miss pairs).
+    """
+    x = as_positions(x)
+    n = x.shape[0]
+    h = np.ascontiguousarray(np.broadcast_to(np.asarray(h, dtype=np.float64), (n,)))
+    h_search = np.broadcast_to(np.asarray(h_search, dtype=np.float64), (n,))
+    if np.any(h > h_search):
+        raise ValueError("symmetric_from_gather: the gather lists must be built with h_search >= h")
+    off, idx = gather_lists.offsets, gather_lists.idx
+    keep = np.empty(idx.size, np.bool_)
+    own = np.empty(n, np.int64)
+    par = n >= PARALLEL_MIN_N
+    (_owned_pairs_parallel if par else _owned_pairs_serial)(x, h, off, idx, float(support), keep, own)
+    offsets = np.empty(n + 1, np.int64)
+    fill = _symmetric_offsets(idx, keep, own, offsets)
+    out = np.empty(int(offsets[-1]), idx.dtype)
+    (_fill_owned_parallel if par else _fill_owned_serial)(off, idx, keep, offsets, out)
+    _fill_theirs(off, idx, keep, fill, out)
+    return Neighbours(offsets, out)

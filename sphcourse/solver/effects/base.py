@@ -179,6 +179,27 @@ class Effect:
         """
         return None
 
+    def lists_after(self, state: dict, support: float) -> Any:
+        """Neighbour lists at the h this effect has just written, if it has them without a search.
+
+        The engine asks an effect that provides ``h``, before the next effect that uses lists,
+        in a scene without a Verlet skin.
+
+        Parameters
+        ----------
+        state : dict of ndarray
+            The run's fields, after this effect's :meth:`compute`.
+        support : float
+            The lists' radius in units of h: pairs with r_ij <= support (h_i + h_j) / 2.
+
+        Returns
+        -------
+        sphcourse.solver.neighbours.Neighbours or None
+            The symmetric lists of ``neighbour_lists(x, h, support)`` (the same neighbour
+            sets); None, the default: the engine searches.
+        """
+        return None
+
     def report(self) -> dict:
         """What this effect counted during the run, for the run summary.
 

@@ -213,7 +213,7 @@ _h_newton_serial, _h_newton_parallel = serial_and_parallel(_h_newton)
 
 
 def density_and_h(x: np.ndarray, m: np.ndarray, h: np.ndarray, kernel: Kernel, dim: int, eta: float = 1.2,
-                  tol: float = 1e-6, max_iter: int = 30, margin: float = 1.3, search: str = "cell",
+                  tol: float = 1e-6, max_iter: int = 30, margin: float = 1.15, search: str = "cell",
                   max_rebuilds: int = 10) -> tuple[np.ndarray, np.ndarray, dict]:
     r"""Solve density and smoothing length together (manual Eqns. 2 and 10).
 
@@ -223,13 +223,16 @@ def density_and_h(x: np.ndarray, m: np.ndarray, h: np.ndarray, kernel: Kernel, d
     that same :math:`h_i`. Newton's method per particle (steps damped to 30 %),
     to a relative tolerance ``tol`` in at most ``max_iter`` iterations, on
     neighbour lists built with ``margin`` times the current h; particles whose h
-    outgrows their list get a new list (at most ``max_rebuilds`` times).
+    outgrows their list get a new list, searched twice as far beyond h each time (at
+    most ``max_rebuilds`` times).
 
     Returns
     -------
     rho, h : ndarray (N,)
     info : dict
-        ``iterations`` (largest per particle), ``rebuilds``, ``unconverged`` (count).
+        ``iterations`` (largest per particle), ``rebuilds``, ``unconverged`` (count), and
+        the last gather lists ``lists`` with their search lengths ``h_search`` (>= h: what
+        :func:`~sphcourse.solver.neighbours.symmetric_from_gather` needs).
     """
     from sphcourse.solver.neighbours import neighbour_lists
 
@@ -243,8 +246,9 @@ def density_and_h(x: np.ndarray, m: np.ndarray, h: np.ndarray, kernel: Kernel, d
     todo = np.arange(n)
     rebuilds = 0
     max_it = 0
+    reach = np.full(n, margin - 1.0)    # h_search = (1 + reach) h; doubled for an h that outgrew it
     while True:
-        h_search = margin * h
+        h_search = h * (1.0 + reach)
         nbrs = neighbour_lists(x, h_search, kernel.support, search, gather=True)
         fn(x, m, h, nbrs.offsets, nbrs.idx, kernel_id, kernel.norm(dim), float(eta), float(tol),
            int(max_iter), h_search, rho, iters, ok)
@@ -253,8 +257,10 @@ def density_and_h(x: np.ndarray, m: np.ndarray, h: np.ndarray, kernel: Kernel, d
         grew = todo[h[todo] >= h_search[todo] * (1 - 1e-12)]
         if grew.size == 0 or rebuilds >= max_rebuilds:
             break
+        reach[grew] = np.maximum(2.0 * reach[grew], 0.1)
         rebuilds += 1
-    return rho, h, {"iterations": max_it, "rebuilds": rebuilds, "unconverged": int((~ok).sum())}
+    return rho, h, {"iterations": max_it, "rebuilds": rebuilds, "unconverged": int((~ok).sum()),
+                    "lists": nbrs, "h_search": h_search}
 
 
 class DensityAndSmoothingLength(Effect):
@@ -274,23 +280,45 @@ class DensityAndSmoothingLength(Effect):
         "eta": Param(float, 1.2, lambda e: e > 0, "must be > 0", "the fudge factor of Eqn. 10"),
         "tol": Param(float, 1e-6, lambda t: 0 < t < 0.1, "must be in (0, 0.1)", "relative tolerance on h"),
         "max_iter": Param(int, 30, lambda k: k >= 1, "must be >= 1", "Newton iterations per particle"),
+        "margin": Param(float, 1.15, lambda g: g >= 1.0, "must be >= 1",
+                        "gather lists searched with margin * h; an h that outgrows them is solved "
+                        "again on new lists (counted as rebuilds)"),
     }
 
     def __init__(self, **params):
         super().__init__(**params)
         self.stats = {"evaluations": 0, "iterations_max": 0, "rebuilds": 0, "unconverged_max": 0}
+        self._gather = None             # the last evaluation's gather lists, their h_search, support
 
     def compute(self, state: dict, nbrs: object, ctx: Context) -> None:
         """Solve ``state["rho"]`` and ``state["h"]`` together (Eqns. 2 and 10)."""
         rho, h, info = density_and_h(state["x"], state["m"], state["h"], ctx.kernel, ctx.dim,
-                                     self.eta, self.tol, self.max_iter)
+                                     self.eta, self.tol, self.max_iter, self.margin)
         state["rho"][:] = rho
         state["h"][:] = h
+        self._gather = (info["lists"], info["h_search"], ctx.kernel.support)
         st = self.stats
         st["evaluations"] += 1
         st["iterations_max"] = max(st["iterations_max"], info["iterations"])
         st["rebuilds"] += info["rebuilds"]
         st["unconverged_max"] = max(st["unconverged_max"], info["unconverged"])
+
+    def lists_after(self, state: dict, support: float):
+        """The symmetric lists at the h just solved, derived from this evaluation's gather lists.
+
+        Every pair r_ij <= support (h_i + h_j) / 2 is in the gather list (searched with
+        ``margin`` times the previous h, which bounds the new one) of the particle with the
+        larger h: :func:`~sphcourse.solver.neighbours.symmetric_from_gather`. None when the
+        asked radius is larger than the kernel support the lists were searched with.
+        """
+        from sphcourse.solver.neighbours import symmetric_from_gather
+
+        if self._gather is None:
+            return None
+        lists, h_search, searched = self._gather
+        if support > searched:
+            return None
+        return symmetric_from_gather(state["x"], state["h"], lists, h_search, support)
 
     def report(self) -> dict:
         """Newton statistics of the run: evaluations, most iterations, rebuilds, unconverged."""
