@@ -15,8 +15,10 @@ Every compiled kernel in :mod:`sphcourse` is decorated with :func:`jit` or
 * parallel loops (``prange``) only write to per-particle slots, never reduce
   into a shared accumulator, so results are independent of the thread count;
 * one exception to ``fastmath=False``, :data:`SUM_FASTMATH` = ``{"reassoc"}``, for the
-  long pair sums of the brute-force gravity: without reassociation LLVM cannot keep a
-  sum over j in several vector registers, and the loop runs at scalar speed. Only
+  pair sums of gravity (the brute force and the tree's node and leaf sums): without
+  reassociation LLVM cannot keep a sum over j in several vector registers, and the loop
+  runs at scalar speed. (Adding ``contract``, or ``contract``, ``arcp`` and ``afn``, was
+  measured too: no gain beyond the machine's noise on ``python -m benchmarks.gravity``.) Only
   reassociation is allowed — no ``nnan``/``ninf`` (the state checks need NaN and inf),
   no ``afn``/``arcp`` (no approximate square roots or reciprocals), no ``contract``.
   Each particle's sum is still done by one thread, by one compiled loop, so the result

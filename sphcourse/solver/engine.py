@@ -433,7 +433,9 @@ class RunResult:
     #: adaptive runs: how many steps each limit set ("courant", "acceleration", "dt_max")
     dt_limited_by: dict = field(default_factory=dict)
     #: (lists built, lists used): with a Verlet skin the first is smaller
-    neighbour_builds: tuple = (0, 0, 0)
+    neighbour_builds: tuple = (0, 0)
+    #: lists an effect that changed h gave without a search (the h-solve's: Effect.lists_after)
+    neighbour_lists_derived: int = 0
     #: why the run ended early (stop rule), or None if it ran to its end
     stopped_by: str | None = None
 
@@ -469,8 +471,7 @@ class RunResult:
             "stopped_by": self.stopped_by or "end of time control",
             "neighbour_lists_built": self.neighbour_builds[0],
             "neighbour_lists_used": self.neighbour_builds[1],
-            # lists an effect that changed h gave without a search (the h-solve's, Effect.lists_after)
-            "neighbour_lists_derived": self.neighbour_builds[2] if len(self.neighbour_builds) > 2 else 0,
+            "neighbour_lists_derived": self.neighbour_lists_derived,
             "fields_allocated": self.allocated,
             "wall_time_s": self.wall_time,
             "wall_time_per_part_s": self.timings,
@@ -1257,7 +1258,8 @@ def _finish(r, wall0):
                      history=history, timings=r.timings, wall_time=wall,
                      allocated=plan.fields + plan.derivative_fields, snapshots=r.snapshots,
                      dt_limited_by=r.limiter if r.scene.time.adaptive else {},
-                     neighbour_builds=(r.lists.builds, r.lists.uses, r.lists.derived), stopped_by=r.stopped_by)
+                     neighbour_builds=(r.lists.builds, r.lists.uses),
+                     neighbour_lists_derived=r.lists.derived, stopped_by=r.stopped_by)
 
 
 def run(scene: Scene, check: bool = True, progress: Callable[[int, float], object] | None = None,

@@ -223,8 +223,8 @@ def density_and_h(x: np.ndarray, m: np.ndarray, h: np.ndarray, kernel: Kernel, d
     that same :math:`h_i`. Newton's method per particle (steps damped to 30 %),
     to a relative tolerance ``tol`` in at most ``max_iter`` iterations, on
     neighbour lists built with ``margin`` times the current h; particles whose h
-    outgrows their list get a new list, searched twice as far beyond h each time (at
-    most ``max_rebuilds`` times).
+    outgrows their list get a new list, searched twice as far beyond h (up to 30 %)
+    each time, at most ``max_rebuilds`` times.
 
     Returns
     -------
@@ -257,7 +257,10 @@ def density_and_h(x: np.ndarray, m: np.ndarray, h: np.ndarray, kernel: Kernel, d
         grew = todo[h[todo] >= h_search[todo] * (1 - 1e-12)]
         if grew.size == 0 or rebuilds >= max_rebuilds:
             break
-        reach[grew] = np.maximum(2.0 * reach[grew], 0.1)
+        # searched farther for an h that outgrew its list: twice as far beyond h, but at most 30 %
+        # (or margin - 1) per rebuild, as the old fixed margin 1.3 did: an h with no root (too
+        # few neighbours ever) grows by at most that much per evaluation
+        reach[grew] = np.maximum(margin - 1.0, np.minimum(np.maximum(2.0 * reach[grew], 0.1), 0.3))
         rebuilds += 1
     return rho, h, {"iterations": max_it, "rebuilds": rebuilds, "unconverged": int((~ok).sum()),
                     "lists": nbrs, "h_search": h_search}
