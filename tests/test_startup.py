@@ -5,6 +5,7 @@ not belong in tests); these tests check the imports that decide them, which do n
 on the machine's speed.
 """
 import json
+import os
 import subprocess
 import sys
 
@@ -55,3 +56,17 @@ def test_run_sod_lab_without_plot_loads_no_matplotlib_scipy_or_gravity(tmp_path)
     loaded = _loaded_after(code)
     assert "matplotlib" not in loaded and "tqdm" not in loaded
     assert "numpy" in loaded and "numba" in loaded
+
+
+def test_openmp_threads_sleep_while_they_wait_unless_the_user_says_otherwise():
+    """The library's threads do not spin between parallel regions (OMP_WAIT_POLICY=PASSIVE,
+    set before numba starts them), and a policy set in the environment is kept."""
+    code = ("import os, sphcourse.solver._jit, numba, numpy as np\n"
+            "f = numba.njit(parallel=True)(lambda a: [a.sum() for _ in numba.prange(2)])\n"
+            "print(os.environ['OMP_WAIT_POLICY'])")
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["PASSIVE"]
+    env["OMP_WAIT_POLICY"] = "ACTIVE"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["ACTIVE"]

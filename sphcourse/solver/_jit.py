@@ -23,11 +23,22 @@ Every compiled kernel in :mod:`sphcourse` is decorated with :func:`jit` or
   no ``afn``/``arcp`` (no approximate square roots or reciprocals), no ``contract``.
   Each particle's sum is still done by one thread, by one compiled loop, so the result
   does not depend on the thread count; it can differ in the last bits between machines
-  of different vector widths.
+  of different vector widths;
+* ``OMP_WAIT_POLICY=PASSIVE`` (unless the environment sets it already; it must be set
+  before numba starts its OpenMP threads): a thread that waits for the next parallel
+  region sleeps instead of spinning. With one core busy with another process, spinning
+  threads took that core's time from the thread that had work: the default collision
+  (``python -m benchmarks.planet_step``) ran 11.5-13.2 s beside one busy process with
+  spinning threads and 7.0-7.5 s with sleeping ones, against 4.1-5.7 s on the quiet
+  machine either way (the machine's noise).
 """
 from __future__ import annotations
 
-import numba
+import os
+
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numba  # noqa: E402  (after the environment it reads when its threads start)
 
 FASTMATH = False
 #: the fast-math flags of the pair sums that need reassociation to vectorise (see above)
