@@ -639,16 +639,16 @@ def _h_cut(h, d):
     h_max = float(h.max())
     if h_max <= _H_SPREAD * float(h.min()):      # h_98 >= h_min: no sort needed (every step
         return None                              # of a nearly uniform run takes this exit)
-    if h_max <= _H_SPREAD * float(np.percentile(h, _CUT_PERCENTILES[-1])):
+    cuts = np.percentile(h, _CUT_PERCENTILES)    # the last one is the 98th
+    if h_max <= _H_SPREAD * float(cuts[-1]):
         return None
-    cuts = np.percentile(h, _CUT_PERCENTILES)
-    best, best_cost = None, np.inf
-    for h_cut in cuts:
-        normal = h[h <= h_cut]
-        cost = float(np.sum((h_cut / normal) ** d)) + _BIG_COST * (h.size - normal.size)
-        if cost < best_cost:
-            best, best_cost = float(h_cut), cost
-    return best
+    # cost(cut) = cut^d sum_{h_i <= cut} h_i^-d + _BIG_COST (number above the cut), from
+    # prefix sums over the sorted h (one sort instead of a pass over h per cut)
+    hs = np.sort(h)
+    below = np.cumsum(hs ** (-float(d)))
+    k = np.searchsorted(hs, cuts, side="right")            # >= 1: every cut is >= h_min
+    cost = cuts ** d * below[k - 1] + _BIG_COST * (h.size - k)
+    return float(cuts[int(np.argmin(cost))])
 
 
 @jit(inline="always")
@@ -1107,15 +1107,16 @@ def _symmetric_offsets(idx, keep, own, offsets):
 
 
 @jit
-def _fill_theirs(off, idx, keep, fill, out):
-    """Then the particles that own a pair with j, in ascending index (serial: a scatter)."""
-    n = off.size - 1
+def _fill_theirs(offsets, own, fill, out):
+    """Then the particles that own a pair with j, in ascending index (serial: a scatter).
+
+    Reads the owned pairs where :func:`_fill_owned` put them, without the gather lists."""
+    n = own.size
     for i in range(n):
-        for k in range(off[i], off[i + 1]):
-            if keep[k]:
-                j = idx[k]
-                out[fill[j]] = i
-                fill[j] += 1
+        for p in range(offsets[i], offsets[i] + own[i]):
+            j = out[p]
+            out[fill[j]] = i
+            fill[j] += 1
 
 
 def symmetric_from_gather(x: ArrayLike, h: ArrayLike, gather_lists: Neighbours, h_search: ArrayLike,
@@ -1148,5 +1149,5 @@ def symmetric_from_gather(x: ArrayLike, h: ArrayLike, gather_lists: Neighbours, 
     fill = _symmetric_offsets(idx, keep, own, offsets)
     out = np.empty(int(offsets[-1]), idx.dtype)
     (_fill_owned_parallel if par else _fill_owned_serial)(off, idx, keep, offsets, out)
-    _fill_theirs(off, idx, keep, fill, out)
+    _fill_theirs(offsets, own, fill, out)
     return Neighbours(offsets, out)
