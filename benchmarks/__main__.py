@@ -407,6 +407,49 @@ def _record_gravity(g):
     ]
 
 
+#: the speed targets of the step, the start-up and the planet step beside SWIFT
+SPEED_TARGETS = {"sod_lab_40_steps_s": 0.010, "sph_3d_particle_steps_per_s": 1.6e6,
+                 "planet_step_over_swift": 2.0}
+
+
+def _record_speed(res, folder):
+    """The speed targets: from this run (Sod, 3-D) and from the start-up and planet-step
+    benchmarks' own JSON files in ``folder`` (each measured by its own command)."""
+    t = SPEED_TARGETS
+    lines = []
+    sod = res.get("sod_vs_reference")
+    if sod:
+        lines.append(f"- Target: `sod-lab`'s {sod['steps']} steps in-process <= {t['sod_lab_40_steps_s'] * 1e3:.0f} ms: "
+                     f"{sod['library_s'] * 1e3:.1f} ms, {_met(sod['library_s'] <= t['sod_lab_40_steps_s'])}"
+                     + (f"; fixed overhead per step (fit over particle numbers): "
+                        f"{res['scaling']['overhead_per_step_s'] * 1e6:.0f} us" if res.get("scaling") else "") + ".")
+    s3 = res.get("sph_3d")
+    big = [r for r in (s3 or {}).get("rows", []) if r["particles"] >= 90000]
+    if big:
+        rate = max(r["particle_steps_per_s"] for r in big)
+        lines.append(f"- Target: 3-D SPH >= {t['sph_3d_particle_steps_per_s']:.1e} particle-steps / s at N ~ 10^5: "
+                     f"{rate:.2e}, {_met(rate >= t['sph_3d_particle_steps_per_s'])}.")
+    path = folder / "startup.json"
+    if path.exists():
+        st = json.loads(path.read_text())
+        for cmd, limit in st.get("targets_s", {}).items():
+            got = st["commands"].get(cmd, {}).get("median_s")
+            if got is not None:
+                lines.append(f"- Target (`python -m benchmarks.startup`, {st.get('date', '?')[:10]}): `{cmd}` as a "
+                             f"whole process <= {limit} s: median {got:.3f} s, {_met(got <= limit)}.")
+    path = folder / "planet_step.json"
+    if path.exists():
+        ps = json.loads(path.read_text())
+        for machine, run in ps.get("runs", {}).items():
+            if run.get("swift"):
+                ratio = run["sphcourse"]["wall_time_s"] / run["swift"]["wall_time_s"]
+                lines.append(f"- Target (`python -m benchmarks.planet_step`, {ps.get('date', '?')[:10]}, "
+                             f"{run['sphcourse']['particles']} particles, {machine}): within "
+                             f"{t['planet_step_over_swift']:.0f}x SWIFT's wall time: {ratio:.2f}x, "
+                             f"{_met(ratio <= t['planet_step_over_swift'])}.")
+    return lines
+
+
 def development_record(res):
     """The part of ``results.md`` that the Performance page leaves out.
 
@@ -421,6 +464,7 @@ def development_record(res):
         lines += _record_sph(res["sph_3d"])
     if res.get("gravity"):
         lines += _record_gravity(res["gravity"])
+    lines += _record_speed(res, HERE)
     for heading, text in HISTORY:
         lines += ["", f"### {heading}", "", text]
     return lines + [""]
