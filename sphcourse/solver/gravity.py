@@ -259,6 +259,18 @@ def _block_boxes(xs, ys, zs, h4s, size):
     return box
 
 
+@jit(inline="always")
+def _add_run(rs, re, k, start, end):
+    """Append [start, end) to the runs rs[:k], re[:k], merged into the last one when adjacent;
+    returns the new number of runs."""
+    if k > 0 and re[k - 1] == start:
+        re[k - 1] = end
+        return k
+    rs[k] = start
+    re[k] = end
+    return k + 1
+
+
 @jit(fastmath=_SUMS)
 def _block_plan(R, box, n, runs_s, runs_e, near_s, near_e):
     """The particles of the blocks far from block R and of those near it (R included).
@@ -269,7 +281,6 @@ def _block_plan(R, box, n, runs_s, runs_e, near_s, near_e):
     size = _BRUTE_BLOCK
     nr = 0
     nn = 0
-    last = -1                           # 0: the previous block was far, 1: near
     for C in range(box.shape[0]):
         ex = max(box[C, 0] - box[R, 3], 0.0, box[R, 0] - box[C, 3])
         ey = max(box[C, 1] - box[R, 4], 0.0, box[R, 1] - box[C, 4])
@@ -277,21 +288,9 @@ def _block_plan(R, box, n, runs_s, runs_e, near_s, near_e):
         d2 = ex * ex + ey * ey + ez * ez
         end = min(n, (C + 1) * size)
         if C != R and d2 * (1.0 - 1e-12) > max(box[R, 6], box[C, 6]):
-            if last == 0:
-                runs_e[nr - 1] = end
-            else:
-                runs_s[nr] = C * size
-                runs_e[nr] = end
-                nr += 1
-            last = 0
+            nr = _add_run(runs_s, runs_e, nr, C * size, end)
         else:
-            if last == 1:
-                near_e[nn - 1] = end
-            else:
-                near_s[nn] = C * size
-                near_e[nn] = end
-                nn += 1
-            last = 1
+            nn = _add_run(near_s, near_e, nn, C * size, end)
     return nr, nn
 
 
@@ -386,7 +385,6 @@ def _particle_plan(xi, yi, zi, h4i, box, n, near_s, near_e, nn, far_s, far_e, cl
     size = _BRUTE_BLOCK
     nf = 0
     nc = 0
-    last = -1
     for q in range(nn):
         for C in range(near_s[q] // size, (near_e[q] + size - 1) // size):
             ex = max(box[C, 0] - xi, 0.0, xi - box[C, 3])
@@ -396,21 +394,9 @@ def _particle_plan(xi, yi, zi, h4i, box, n, near_s, near_e, nn, far_s, far_e, cl
             start = C * size
             end = min(n, start + size)
             if d2 * (1.0 - 1e-12) > max(h4i, box[C, 6]):
-                if last == 0 and far_e[nf - 1] == start:
-                    far_e[nf - 1] = end
-                else:
-                    far_s[nf] = start
-                    far_e[nf] = end
-                    nf += 1
-                last = 0
+                nf = _add_run(far_s, far_e, nf, start, end)
             else:
-                if last == 1 and close_e[nc - 1] == start:
-                    close_e[nc - 1] = end
-                else:
-                    close_s[nc] = start
-                    close_e[nc] = end
-                    nc += 1
-                last = 1
+                nc = _add_run(close_s, close_e, nc, start, end)
     return nf, nc
 
 
