@@ -84,7 +84,8 @@ PLACEMENT_BYTES = {"sea": 200, "lattice": 250, "plummer": 250, "cubic": 48}
 #: and their arrays at the end): measured 519 B a step on a 1-D tube (tracemalloc's peak)
 _HISTORY_STEP = 600
 
-#: the margin ``density_and_h`` builds its gather lists with (times the current h)
+#: the margin of ``density_and_h``'s gather lists (times the current h) counted: its default
+#: is 1.15, and a list that an h outgrows is searched again up to 1.3 times as far
 _SOLVE_MARGIN = 1.3
 
 #: what the allocator holds beyond the live arrays of a run (freed blocks it keeps, huge
@@ -181,7 +182,8 @@ def _list_bytes(n, dim, nb, run, solve_h, search, skin, candidates):
 
     A rebuild of the run's lists holds the old lists, the new ones and the builder's
     buffer; the h solve (``solve_h``) holds the run's lists and its own gather lists
-    (1.3 times the radius) with their buffer.
+    (searched 1.15 times as far by default, up to 1.3 times after a rebuild: counted at 1.3)
+    with their buffer.
     """
     nb_sym = nb * (1.0 + skin) ** dim if run else 0.0
     nb_gather = nb * _SOLVE_MARGIN ** dim if solve_h else 0.0
@@ -243,7 +245,7 @@ def estimate_memory(n: int, dim: int = 3, *, neighbours: float | None = None, et
         particles a placement returns (with ``solve_h``: and its density solve).
     solve_h : bool
         The density and h are solved together (``density_h_solve``, ``make_planet``):
-        gather lists of 1.3 times the search radius.
+        gather lists of up to 1.3 times the search radius.
     gravity : {None, "brute", "tree"}
         Self-gravity method.
     placement : str, optional
