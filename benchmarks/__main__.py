@@ -419,24 +419,27 @@ def _record_speed(res, folder):
     lines = []
     sod = res.get("sod_vs_reference")
     if sod:
-        lines.append(f"- Target: `sod-lab`'s {sod['steps']} steps in-process <= {t['sod_lab_40_steps_s'] * 1e3:.0f} ms: "
-                     f"{sod['library_s'] * 1e3:.1f} ms, {_met(sod['library_s'] <= t['sod_lab_40_steps_s'])}"
-                     + (f"; fixed overhead per step (fit over particle numbers): "
-                        f"{res['scaling']['overhead_per_step_s'] * 1e6:.0f} us" if res.get("scaling") else "") + ".")
+        limit, got = t["sod_lab_40_steps_s"], sod["library_s"]
+        fit = res.get("scaling")
+        overhead = (f"; fixed overhead per step (fit over particle numbers): "
+                    f"{fit['overhead_per_step_s'] * 1e6:.0f} us" if fit else "")
+        lines.append(f"- Target: `sod-lab`'s {sod['steps']} steps in-process <= {limit * 1e3:.0f} ms: "
+                     f"{got * 1e3:.1f} ms, {_met(got <= limit)}{overhead}.")
     s3 = res.get("sph_3d")
     big = [r for r in (s3 or {}).get("rows", []) if r["particles"] >= 90000]
     if big:
-        rate = max(r["particle_steps_per_s"] for r in big)
-        lines.append(f"- Target: 3-D SPH >= {t['sph_3d_particle_steps_per_s']:.1e} particle-steps / s at N ~ 10^5: "
-                     f"{rate:.2e}, {_met(rate >= t['sph_3d_particle_steps_per_s'])}.")
+        rate, want = max(r["particle_steps_per_s"] for r in big), t["sph_3d_particle_steps_per_s"]
+        lines.append(f"- Target: 3-D SPH >= {want:.1e} particle-steps / s at N ~ 10^5: "
+                     f"{rate:.2e}, {_met(rate >= want)}.")
     path = folder / "startup.json"
     if path.exists():
         st = json.loads(path.read_text())
         for cmd, limit in st.get("targets_s", {}).items():
             got = st["commands"].get(cmd, {}).get("median_s")
             if got is not None:
-                lines.append(f"- Target (`python -m benchmarks.startup`, {st.get('date', '?')[:10]}): `{cmd}` as a "
-                             f"whole process <= {limit} s: median {got:.3f} s, {_met(got <= limit)}.")
+                lines.append(f"- Target (`python -m benchmarks.startup`, {st.get('date', '?')[:10]}): "
+                             f"`{cmd}` as a whole process <= {limit} s: median {got:.3f} s, "
+                             f"{_met(got <= limit)}.")
     path = folder / "planet_step.json"
     if path.exists():
         ps = json.loads(path.read_text())

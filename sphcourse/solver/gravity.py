@@ -261,8 +261,10 @@ def _block_boxes(xs, ys, zs, h4s, size):
 
 @jit(inline="always")
 def _add_run(rs, re, k, start, end):
-    """Append [start, end) to the runs rs[:k], re[:k], merged into the last one when adjacent;
-    returns the new number of runs."""
+    """Append [start, end) to the runs rs[:k], re[:k]; returns the new number of runs.
+
+    The new run is merged into the last one when they are adjacent.
+    """
     if k > 0 and re[k - 1] == start:
         re[k - 1] = end
         return k
@@ -303,9 +305,10 @@ _FIFTEENTH = 1.0 / 15.0
 
 @jit(fastmath=_SUMS)
 def _add_near(xi, yi, zi, ihi, xv, yv, zv, mv, ihv, me, fx, fy, fz, fp):
-    """Add the symmetrised softened law (Eqn. 11) of one run (views ``xv, yv, zv, mv`` and
-    ``ihv`` = 1/h) to the sums of a particle at (xi, yi, zi) with 1/h = ``ihi``; ``me`` is
-    the particle's own index in the run (or -1).
+    """Add the symmetrised softened law (Eqn. 11) of one run to the sums of one particle.
+
+    The run is given as views ``xv, yv, zv, mv`` and ``ihv`` = 1/h; the particle is at
+    (xi, yi, zi) with 1/h = ``ihi``; ``me`` is its own index in the run (or -1).
 
     Branch-free, so that it vectorises: for every pair the Newtonian, inner (r < h) and outer
     (h <= r < 2h) forms are all computed, for h_i and for h_j, and the right one of each is
@@ -352,8 +355,9 @@ def _add_near(xi, yi, zi, ihi, xv, yv, zv, mv, ihv, me, fx, fy, fz, fp):
 
 @jit(fastmath=_SUMS)
 def _add_far(xi, yi, zi, xv, yv, zv, mv, fx, fy, fz, fp):
-    """Add the Newtonian law of the particles ``xv, yv, zv, mv`` (views of one run) to the sums
-    (fx, fy, fz, fp) of a particle at (xi, yi, zi).
+    """Add the Newtonian law of one run to the sums (fx, fy, fz, fp) of one particle.
+
+    The run is given as views ``xv, yv, zv, mv``; the particle is at (xi, yi, zi).
 
     The run is passed as array views looped from 0: with a loop that starts at a run-time
     index instead, LLVM vectorised it less well (measured: 1.5x slower).
@@ -749,8 +753,11 @@ def _walk_group(gk, node, skip, start, end, quadrupole, lst, rs, re):
 
 @jit(fastmath=_SUMS)
 def _add_quadrupoles(xi, yi, zi, lst, ax, ay, az, ph):
-    """Add monopole and quadrupole of the accepted nodes (the columns of ``lst``: centre of
-    mass, mass, Qxx, Qyy, Qzz, Qxy, Qxz, Qyz) to the sums of one particle."""
+    """Add monopole and quadrupole of the accepted nodes to the sums of one particle.
+
+    The nodes are the columns of ``lst``; its rows are centre of mass (3), mass, Qxx, Qyy,
+    Qzz, Qxy, Qxz, Qyz.
+    """
     cx = lst[0]
     cy = lst[1]
     cz = lst[2]

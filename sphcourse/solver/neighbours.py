@@ -1049,9 +1049,12 @@ def neighbour_lists(x: ArrayLike, h: ArrayLike, support: float = 2.0, method: st
 # pair is taken from the list of its "owner" — the larger h, ties to the smaller index — and
 # entered in both lists: no second search.
 def _owned_pairs(x, h, off, idx, support, keep, own):
-    """keep[k]: entry k of the gather lists is a symmetric pair owned by its list's particle;
+    """Mark the symmetric pairs each particle owns in its gather list.
+
+    keep[k]: entry k of the gather lists is a symmetric pair owned by its list's particle;
     own[i]: how many entries i keeps. Branch-free (the owner test is a coin toss for the
-    branch predictor)."""
+    branch predictor).
+    """
     n = off.size - 1
     d = x.shape[1]
     half = 0.5 * support
@@ -1091,8 +1094,10 @@ _fill_owned_serial, _fill_owned_parallel = serial_and_parallel(_fill_owned)
 
 @jit
 def _symmetric_offsets(idx, keep, own, offsets):
-    """offsets of the symmetric lists: own[i] owned pairs plus those owned by others; returns
-    where each particle's pairs owned by others start."""
+    """Write the offsets of the symmetric lists; returns where each one's second part starts.
+
+    List i holds its own[i] owned pairs, then the pairs others own with i.
+    """
     n = own.size
     theirs = np.zeros(n, np.int64)
     for k in range(idx.size):
@@ -1110,7 +1115,8 @@ def _symmetric_offsets(idx, keep, own, offsets):
 def _fill_theirs(offsets, own, fill, out):
     """Then the particles that own a pair with j, in ascending index (serial: a scatter).
 
-    Reads the owned pairs where :func:`_fill_owned` put them, without the gather lists."""
+    Reads the owned pairs where :func:`_fill_owned` put them, without the gather lists.
+    """
     n = own.size
     for i in range(n):
         for p in range(offsets[i], offsets[i] + own[i]):
