@@ -177,9 +177,10 @@ def test_optional_hooks_are_declared_on_the_base_class_with_defaults():
     base = Effect()
     assert base.signal_speed({"c": np.ones(3)}) is None
     assert base.report() == {}
+    assert base.lists_after({}, 2.0) is None
     for name in NAMES:
         cls = effect_class(name)
-        for hook in ("compute", "signal_speed", "report"):
+        for hook in ("compute", "signal_speed", "report", "lists_after"):
             assert list(inspect.signature(getattr(cls, hook)).parameters) == \
                 list(inspect.signature(getattr(Effect, hook)).parameters), (name, hook)
 
@@ -199,3 +200,35 @@ def test_engine_calls_the_hooks_on_every_effect():
     np.testing.assert_array_equal(_signal_speed(s, scene), expect)
     reports = res.summary()["effect_reports"]
     assert list(reports) == ["density_h_solve"] and reports["density_h_solve"]["evaluations"] == 3
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_lists_handed_over_are_the_lists_of_a_search(name):
+    """An effect that offers neighbour lists after its compute (Effect.lists_after) offers the
+    symmetric lists a search at the state's x and h gives (the same neighbour sets); an effect
+    that does not provide h offers none; none are offered before compute or for a radius
+    beyond what was searched."""
+    cls = effect_class(name)
+    state = _state(cls)
+    values = _particles()
+    state.setdefault("x", values["x"])
+    state.setdefault("h", values["h"])
+    eff = _make(name)
+    kernel = get_kernel("cubic")
+    assert eff.lists_after(state, kernel.support) is None
+    nbrs, ctx = _engine_supplies(cls)
+    eff.compute(state, nbrs, ctx)
+    offered = eff.lists_after(state, kernel.support)
+    if "h" not in cls.provides:
+        assert offered is None, f"{name} offers lists but does not change h"
+        return
+    if offered is None:
+        return
+    ref = neighbour_lists(state["x"], state["h"], kernel.support, "brute")
+    assert np.array_equal(offered.offsets, ref.offsets)
+    for i in range(ref.offsets.size - 1):
+        a, b = ref.offsets[i], ref.offsets[i + 1]
+        assert sorted(offered.idx[a:b].tolist()) == sorted(ref.idx[a:b].tolist()), (name, i)
+    assert eff.lists_after(state, 2.0 * kernel.support) is None
+    state["h"] = state["h"] * 10.0              # an h beyond the searched lengths: no lists
+    assert eff.lists_after(state, kernel.support) is None

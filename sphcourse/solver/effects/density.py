@@ -319,8 +319,8 @@ class DensityAndSmoothingLength(Effect):
         if self._gather is None:
             return None
         lists, h_search, searched = self._gather
-        if support > searched:
-            return None
+        if support > searched or not np.all(state["h"] <= h_search):
+            return None                 # (an h changed since, e.g. by a subclass: search)
         return symmetric_from_gather(state["x"], state["h"], lists, h_search, support)
 
     def report(self) -> dict:
