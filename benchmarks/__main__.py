@@ -440,14 +440,13 @@ def _record_speed(res, folder):
                 lines.append(f"- Target (`python -m benchmarks.startup`, {st.get('date', '?')[:10]}): "
                              f"`{cmd}` as a whole process <= {limit} s: median {got:.3f} s, "
                              f"{_met(got <= limit)}.")
-    path = folder / "planet_step.json"
-    if path.exists():
+    for path in sorted(folder.glob("planet_step*.json")):     # the default size, then --file/--particles
         ps = json.loads(path.read_text())
-        for machine, run in ps.get("runs", {}).items():
-            if run.get("swift"):
-                ratio = run["sphcourse"]["wall_time_s"] / run["swift"]["wall_time_s"]
+        for machine, both in ps.get("runs", {}).items():
+            if both.get("swift"):
+                ratio = both["sphcourse"]["wall_time_s"] / both["swift"]["wall_time_s"]
                 lines.append(f"- Target (`python -m benchmarks.planet_step`, {ps.get('date', '?')[:10]}, "
-                             f"{run['sphcourse']['particles']} particles, {machine}): within "
+                             f"{both['sphcourse']['particles']} particles, {machine}): within "
                              f"{t['planet_step_over_swift']:.0f}x SWIFT's wall time: {ratio:.2f}x, "
                              f"{_met(ratio <= t['planet_step_over_swift'])}.")
     return lines

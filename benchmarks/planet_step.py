@@ -13,10 +13,17 @@ Each measurement is made twice: on a quiet machine and with one other busy proce
 CPU-bound loop that this benchmark starts on one core and stops afterwards), since a
 shared core is what a student's laptop often gives. ``--file PLANET.dat`` collides two
 copies of another relaxed Planet file instead (e.g. a larger one from
-``python -m benchmarks.collision``).
+``python -m benchmarks.collision``); ``--particles N`` makes a planet of about N particles
+(SEA), relaxes it with ``planet-relax`` (tree gravity) and collides two copies of that (the
+relaxed file is kept in ``--work`` and reused by the next run with the same N).
+
+Before the timed runs the collision is run once untimed, so that numba's cache is loaded and
+the code warm; from :data:`SHORT_WARM_UP_FROM` particles on, that run covers only the first
+2 % of the simulated time (a whole untimed collision would double the benchmark's time).
 
 Writes ``planet_step.json`` and ``planet_step.md`` next to this file (``--out DIR``
-elsewhere); SWIFT runs in ``--work`` (default ``benchmarks/_planet_step_work``, not in git).
+elsewhere), ``planet_step_<planet>.json`` and ``.md`` with ``--file`` or ``--particles``;
+SWIFT runs in ``--work`` (default ``benchmarks/_planet_step_work``, not in git).
 """
 from __future__ import annotations
 
@@ -69,10 +76,19 @@ def _scene(file):
     return make_scene("planet-collision", **({"file": str(file)} if file else {}))
 
 
+#: particles from which the untimed warm-up run covers only the start of the collision
+SHORT_WARM_UP_FROM = 10_000
+
+
 def _course(file) -> dict:
+    import dataclasses
+
     from sphcourse.solver.engine import run
 
-    run(_scene(file))                    # numba's cache loaded, the run's code warm
+    warm = _scene(file)                  # numba's cache loaded, the run's code warm
+    if warm.particles.n >= SHORT_WARM_UP_FROM:
+        warm.time = dataclasses.replace(warm.time, t_end=0.02 * warm.time.t_end)
+    run(warm)
     scene = _scene(file)
     t0 = time.perf_counter()
     res = run(scene)
@@ -106,6 +122,22 @@ def _swift(binary, file, work: Path, threads: int) -> dict:
     return {"wall_time_s": wall, "command": cmd, "steps_in_log": steps}
 
 
+def _relaxed_planet(n: int, work: Path) -> Path:
+    """A relaxed planet of about ``n`` particles, made once and kept in ``work``."""
+    from sphcourse.io.planet_file import Planet, write_planet
+    from sphcourse.scenes import make_scene
+    from sphcourse.scenes.initial_conditions import make_planet
+    from sphcourse.solver.engine import run
+
+    path = work / f"relaxed_n{n}.dat"
+    if not path.exists():
+        initial = work / f"initial_n{n}.dat"
+        write_planet(make_planet(n), initial)
+        st = run(make_scene("planet-relax", file=str(initial), gravity="tree")).state
+        write_planet(Planet(x=st["x"], v=st["v"], m=st["m"], rho=st["rho"], p=st["p"]), path)
+    return path
+
+
 def _table(result) -> str:
     rows = ["| machine | sphcourse: steps, wall time | ms per step | SWIFT: wall time | sphcourse / SWIFT |",
             "|---|---|---|---|---|"]
@@ -127,10 +159,16 @@ def main(argv=None) -> int:
                                  description=__doc__.split("\n")[0])
     ap.add_argument("--swift", type=Path, default=None, help="a SWIFT binary (planetary hydro, no MPI)")
     ap.add_argument("--file", type=Path, default=None, help="a relaxed Planet file (default: Planet1035)")
+    ap.add_argument("--particles", type=int, default=None, metavar="N",
+                    help="make and relax a planet of about N particles (kept in --work) instead")
     ap.add_argument("--threads", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--work", type=Path, default=HERE / "_planet_step_work")
     ap.add_argument("--out", type=Path, default=HERE)
     args = ap.parse_args(argv)
+    if args.file is not None and args.particles is not None:
+        ap.error("give --file or --particles, not both")
+    if args.particles is not None and args.particles < 100:
+        ap.error("--particles: at least 100")
     if args.swift is not None and not (args.swift.is_file() and os.access(args.swift, os.X_OK)):
         raise SystemExit(f"planet_step: {args.swift} is not an executable file")
     args.out.mkdir(parents=True, exist_ok=True)
@@ -138,6 +176,9 @@ def main(argv=None) -> int:
     if shutil.disk_usage(args.work).free < 1e9:
         raise SystemExit(f"planet_step: less than 1 GB free in {args.work}")
     given = argv if argv is not None else sys.argv[1:]
+    if args.particles is not None:
+        args.file = _relaxed_planet(args.particles, args.work)
+    stem = "planet_step" if args.file is None else f"planet_step_{Path(args.file).stem}"
     result = {"command": "python -m benchmarks.planet_step " + " ".join(given),
               "date": datetime.now(timezone.utc).isoformat(timespec="seconds"), "cpus": os.cpu_count(),
               "python": platform.python_version(),
@@ -150,11 +191,11 @@ def main(argv=None) -> int:
                 folder = args.work / label.replace(" ", "_")
                 run["swift"] = _swift(args.swift, args.file, folder, args.threads)
         result["runs"][label] = run
-        (args.out / "planet_step.json").write_text(json.dumps(result, indent=2) + "\n")
+        (args.out / f"{stem}.json").write_text(json.dumps(result, indent=2) + "\n")
     quiet = result["runs"]["quiet"]["sphcourse"]
     md = (f"`planet-collision` ({quiet['particles']} particles) to t = {quiet['t_end_s']:.0f} s, measured "
           f"{result['date'][:10]} on {result['cpus']} CPUs.\n\n" + _table(result))
-    (args.out / "planet_step.md").write_text(md)
+    (args.out / f"{stem}.md").write_text(md)
     print(md)
     return 0
 

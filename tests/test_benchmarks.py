@@ -196,6 +196,10 @@ def test_planet_step_benchmark_table_and_refusals(tmp_path):
     assert "self_gravity 13.00 ms, density_h_solve 8.00 ms" in text and "gravity by brute" in text
     with pytest.raises(SystemExit, match="not an executable file"):
         planet_step.main(["--swift", str(tmp_path / "nothing"), "--out", str(tmp_path)])
+    for bad in (["--file", str(tmp_path / "p.dat"), "--particles", "500"], ["--particles", "50"]):
+        with pytest.raises(SystemExit):                 # argparse's error: exit status 2
+            planet_step.main(bad + ["--out", str(tmp_path), "--work", str(tmp_path / "w")])
+    assert not (tmp_path / "w").exists() and not list(tmp_path.glob("planet_step*"))
     with planet_step._Busy(True) as busy:            # the busy process runs, and is stopped after
         assert busy.proc.is_alive()
     assert not busy.proc.is_alive()
