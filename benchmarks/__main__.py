@@ -269,15 +269,24 @@ def _md_sph_3d(s3):
               f"{s3['neighbours_per_particle']:.0f} neighbours per particle; density, EOS, pressure, "
               f"viscosity and neighbour search; best of {s3['rows'][0].get('best_of', 1)} runs)**", "",
               "| particles | time per step (ms) | particle-steps / s | neighbour search (ms) "
-              "| density (ms) | pressure (ms) | viscosity (ms) |",
-              "|---|---|---|---|---|---|---|"]
+              "| density (ms) | pressure and viscosity, one loop (ms) |",
+              "|---|---|---|---|---|---|"]
     for r in s3["rows"]:
         part = r["per_part_ms"]
         lines.append(f"| {r['particles']} | {r['time_per_step_s'] * 1e3:.1f} | "
                      f"{r['particle_steps_per_s']:.3g} | "
                      f"{part.get('neighbour_search', 0):.1f} | {part.get('density_summation', 0):.1f} | "
-                     f"{part.get('pressure_force', 0):.1f} | {part.get('monaghan_viscosity', 0):.1f} |")
+                     f"{_pressure_and_viscosity(part)} |")
     return lines
+
+
+def _pressure_and_viscosity(part):
+    """The time of the pressure-and-viscosity loop; a results.json from before the two shared
+    one loop has their two times (the sum, marked "apart")."""
+    fused = part.get("pressure_force+monaghan_viscosity")
+    if fused is not None:
+        return f"{fused:.1f}"
+    return f"{part.get('pressure_force', 0) + part.get('monaghan_viscosity', 0):.1f} (apart)"
 
 
 def _thread_rows(s3):

@@ -41,7 +41,9 @@ def test_run_sod_lab_writes_results(tmp_path):
     assert [e["name"] for e in s["scene"]["effects"]] == [
         "density_summation", "ideal_gas", "pressure_force", "monaghan_viscosity"]
     assert s["scene"]["effects"][3]["params"] == {"alpha": 1.0, "beta": 1.0, "eps": 0.1}
-    assert set(s["wall_time_per_part_s"]) >= {"density_summation", "pressure_force", "neighbour_search"}
+    assert set(s["wall_time_per_part_s"]) >= {"density_summation", "pressure_force+monaghan_viscosity",
+                                              "neighbour_search"}
+    assert s["fused_pair_loops"] == ["pressure_force+monaghan_viscosity"]
     assert s["l1_errors"]["rho"] <= 0.02
     assert abs(s["diagnostics"]["energy_drift_relative"]) < 1e-3
     assert (out / "profiles.png").stat().st_size > 20000

@@ -117,9 +117,18 @@ def test_only_needed_fields_are_allocated():
     viscous = run(make_scene("sod-lab", n_steps=2))
     assert set(inviscid.state) == {"x", "v", "m", "h", "e", "rho", "p", "c", "dvdt", "dedt"}
     assert set(viscous.state) == set(inviscid.state) | {"mu_max"}
-    assert "monaghan_viscosity" not in inviscid.timings
-    assert set(viscous.timings) == {"density_summation", "ideal_gas", "pressure_force",
-                                    "monaghan_viscosity", "neighbour_search", "integrator"}
+    assert "monaghan_viscosity" not in inviscid.timings and "pressure_force" in inviscid.timings
+    # pressure and viscosity in one pair loop (the default), timed under one name
+    assert set(viscous.timings) == {"density_summation", "ideal_gas", "pressure_force+monaghan_viscosity",
+                                    "neighbour_search", "integrator"}
+    assert viscous.fused_pair_loops == ["pressure_force+monaghan_viscosity"]
+    assert inviscid.fused_pair_loops == [] and "fused_pair_loops" not in inviscid.summary()
+    apart = make_scene("sod-lab", n_steps=2)
+    apart.fuse_pair_loops = False
+    separate = run(apart)
+    assert set(separate.timings) == {"density_summation", "ideal_gas", "pressure_force",
+                                     "monaghan_viscosity", "neighbour_search", "integrator"}
+    assert separate.fused_pair_loops == [] and separate.scene.describe()["fuse_pair_loops"] is False
 
 
 def test_no_neighbour_search_when_no_effect_uses_one():
@@ -160,6 +169,16 @@ def effect_class(name):
         cls._recorded = True
     return cls
 E.effect_class = effect_class
+orig_fusion = E.fusion_for
+def fusion_for(a, b):               # a pair loop run in place of two effects counts as both
+    f = orig_fusion(a, b)
+    if f is None:
+        return None
+    def fused(first, second, *rest, _f=f):
+        calls.extend([first.name, second.name])
+        return _f(first, second, *rest)
+    return fused
+E.fusion_for = fusion_for
 from sphcourse.solver.engine import run
 from sphcourse.scenes import make_scene
 out = {}

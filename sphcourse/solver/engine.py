@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from sphcourse.solver._jit import PARALLEL_MIN_STREAM, jit, pick, prange, serial_and_parallel
-from sphcourse.solver.effects import FIELDS, Context, Effect, make_effect, providers
+from sphcourse.solver.effects import FIELDS, Context, Effect, fusion_for, make_effect, providers
 from sphcourse.solver.errors import (
     CheckpointError,
     CheckpointWarning,
@@ -258,6 +258,21 @@ class Plan:
     first_list_at: int = 0
     #: effect indices before which the lists are rebuilt because h changed
     rebuild_before: tuple = ()
+    #: effect index k -> the fused compute that runs effects k and k + 1 in one pair loop
+    #: (:data:`sphcourse.solver.effects.FUSIONS`)
+    fused: dict = field(default_factory=dict)
+
+    def parts(self, effects) -> list:
+        """The names the run's timings use for the effects: one name per fused pair, "a+b"."""
+        names, k = [], 0
+        while k < len(effects):
+            if k in self.fused:
+                names.append(f"{effects[k].name}+{effects[k + 1].name}")
+                k += 2
+            else:
+                names.append(effects[k].name)
+                k += 1
+        return names
 
 
 class Scene:
@@ -288,11 +303,17 @@ class Scene:
         radius and reused until a particle has moved more than s * support * min(h) / 4
         or an h has grown by more than s / 2 (then every needed pair is still in the
         lists). 0 (the default) rebuilds them at every evaluation.
+    fuse_pair_loops : bool
+        Run two effects declared one directly after the other in one pair loop where
+        :data:`sphcourse.solver.effects.FUSIONS` has one for them (``pressure_force``
+        then ``monaghan_viscosity``): the same results to round-off, in less time; the
+        timings then name the pair ``"pressure_force+monaghan_viscosity"``. True by
+        default; False times every effect on its own.
     """
 
     def __init__(self, name, particles, effects, time, integrator="leapfrog", kernel="cubic",
                  neighbours="cell", description="", exact=None, window=None, meta=None,
-                 outputs=None, neighbour_skin=0.0):
+                 outputs=None, neighbour_skin=0.0, fuse_pair_loops=True):
         self.name = name
         self.particles = particles
         self.effects = [self._as_effect(e) for e in effects]
@@ -317,6 +338,9 @@ class Scene:
                 or not 0 <= neighbour_skin <= 2:
             raise SceneError(f"neighbour_skin must be a number in [0, 2], got {neighbour_skin!r}")
         self.neighbour_skin = float(neighbour_skin)
+        if not isinstance(fuse_pair_loops, bool):
+            raise SceneError(f"fuse_pair_loops must be True or False, got {fuse_pair_loops!r}")
+        self.fuse_pair_loops = fuse_pair_loops
         self.description = description
         self.exact = exact
         self.window = window
@@ -395,9 +419,21 @@ class Scene:
                 stale = False
             if k >= first and "h" in e.provides:
                 stale = True
+        fused = {}
+        if self.fuse_pair_loops:
+            k = 0
+            while k + 1 < len(self.effects):
+                a, b = self.effects[k], self.effects[k + 1]
+                compute = fusion_for(a, b) if a.uses_neighbours and b.uses_neighbours \
+                    and k + 1 not in rebuild and "h" not in a.provides else None
+                if compute is not None:
+                    fused[k] = compute
+                    k += 2
+                else:
+                    k += 1
         return Plan(fields=fields, derivative_fields=derivs, evolve_e=evolve_e,
                     uses_neighbours=uses, search_radius_factor=self.kernel.support,
-                    first_list_at=first, rebuild_before=tuple(rebuild))
+                    first_list_at=first, rebuild_before=tuple(rebuild), fused=fused)
 
     def describe(self) -> dict:
         """The scene as a plain dict: for run summaries, and to tell checkpoints of other scenes."""
@@ -409,6 +445,7 @@ class Scene:
             "kernel": self.kernel.name,
             "neighbour_search": self.neighbours,
             **({"neighbour_skin": self.neighbour_skin} if self.neighbour_skin else {}),
+            **({} if self.fuse_pair_loops else {"fuse_pair_loops": False}),
             "integrator": self.integrator,
             "time": self.time.describe(),
             "effects": [e.describe() for e in self.effects],
@@ -436,6 +473,8 @@ class RunResult:
     neighbour_builds: tuple = (0, 0)
     #: lists an effect that changed h gave without a search (the h-solve's: Effect.lists_after)
     neighbour_lists_derived: int = 0
+    #: effects run in one pair loop, as their timings name them ("a+b"; Scene(fuse_pair_loops=...))
+    fused_pair_loops: list = field(default_factory=list)
     #: why the run ended early (stop rule), or None if it ran to its end
     stopped_by: str | None = None
 
@@ -472,6 +511,7 @@ class RunResult:
             "neighbour_lists_built": self.neighbour_builds[0],
             "neighbour_lists_used": self.neighbour_builds[1],
             "neighbour_lists_derived": self.neighbour_lists_derived,
+            **({"fused_pair_loops": self.fused_pair_loops} if self.fused_pair_loops else {}),
             "fields_allocated": self.allocated,
             "wall_time_s": self.wall_time,
             "wall_time_per_part_s": self.timings,
@@ -689,18 +729,39 @@ def _first_bad(arrays, floors):
     return -1
 
 
+@jit
+def _any_outside(x, lower, upper):
+    """Whether a position x[i, k] is below lower[k] or above upper[k] (NaN is neither)."""
+    n, d = x.shape
+    out = False
+    for i in range(n):
+        for k in range(d):
+            out |= (x[i, k] < lower[k]) | (x[i, k] > upper[k])
+    return out
+
+
+@jit
+def _first_bad_block(block, starts, floors):
+    """The index q of the first field block[starts[q]:starts[q + 1]] failing :func:`_all_good`, or -1.
+
+    ``floors[q]`` is the floor of field q: every field of a small run checked in one compiled
+    call (the fields are consecutive slices of one array, :class:`_FieldBlock`).
+    """
+    for q in range(floors.size):
+        if not _all_good_serial(block[starts[q]:starts[q + 1]], floors[q]):
+            return q
+    return -1
+
+
 def _floor(name):
     return 1 if name == "rho" else (2 if name == "e" else 0)
 
 
-def _check_state(state, plan, step, t, last_good, scene, dt):
+def _check_state(state, plan, step, t, last_good, scene, dt, block=None):
     names = plan.fields + plan.derivative_fields
-    if state["m"].shape[0] < PARALLEL_MIN_STREAM:
-        arrays = [state[name] for name in names]
-        if all(a.dtype == np.float64 and a.flags.c_contiguous for a in arrays):
-            floors = np.array([_floor(name) for name in names], np.int64)
-            if _first_bad(tuple(a.reshape(-1) for a in arrays), floors) < 0:
-                return                   # the fast path of a small run: one call for every field
+    if block is not None and state["m"].shape[0] < PARALLEL_MIN_STREAM and block.holds(state) \
+            and _first_bad_block(block.data, block.starts, block.floors) < 0:
+        return                           # the fast path of a small run: one call for every field
     for name in names:
         arr = state[name]
         floor = _floor(name)
@@ -778,7 +839,7 @@ def _check_bounds(r, dt, last_good):
                                  f"changed by {change:.3g} x the initial energy scale E_kin + E_int + "
                                  f"|E_pot| = {b.energy_scale:.3g} {when} (bound {name} = {bound:g}; "
                                  "the particles listed changed most)", cause, last_good)
-    if tc.max_extent is not None and (np.any(x.min(axis=0) < b.lower) or np.any(x.max(axis=0) > b.upper)):
+    if tc.max_extent is not None and _any_outside(x, b.lower, b.upper):
         far = np.flatnonzero(np.any((x < b.lower) | (x > b.upper), axis=1))
         reach = float(np.max(np.abs(x[far] - b.centre))) / b.half_width
         cause = _dt_cause(r.scene, last_good, dt) or (
@@ -989,6 +1050,42 @@ class _Bounds:
                    lower=centre - limit, upper=centre + limit)
 
 
+class _FieldBlock:
+    """A run's fields as consecutive slices of one float64 array.
+
+    ``fields`` maps each name to its view, of the field's shape. Keeping the last good
+    state is then one copy of one array, and the state check of a small run one compiled
+    call over it (``starts``, ``floors``); at a few hundred particles the per-field calls
+    cost more than the work.
+    """
+
+    def __init__(self, data, layout):
+        self.data = data
+        self.layout = layout            # name -> (start, shape)
+        self.fields = {name: data[a:a + math.prod(shape)].reshape(shape)
+                       for name, (a, shape) in layout.items()}
+        self.starts = np.array([a for a, _ in layout.values()] + [data.size], np.int64)
+        self.floors = np.array([_floor(name) for name in layout], np.int64)
+        self._ids = [id(view) for view in self.fields.values()]
+
+    @classmethod
+    def of(cls, shapes):
+        """Zeros for ``shapes`` (name -> shape), in that order."""
+        layout, a = {}, 0
+        for name, shape in shapes.items():
+            layout[name] = (a, shape)
+            a += math.prod(shape)
+        return cls(np.zeros(a), layout)
+
+    def empty_like(self):
+        """Another block of the same layout (values undefined)."""
+        return _FieldBlock(np.empty_like(self.data), self.layout)
+
+    def holds(self, state):
+        """Whether ``state`` is still exactly this block's fields (no array replaced)."""
+        return list(map(id, state.values())) == self._ids and state.keys() == self.fields.keys()
+
+
 @dataclass
 class _Run:
     """The mutable state of one :func:`run`, shared by its steps.
@@ -1015,6 +1112,9 @@ class _Run:
     stopped_by: str | None = None
     good: dict = field(default_factory=dict)
     bounds: _Bounds | None = None
+    #: the state's fields as slices of one array, and the copy of the last good state
+    block: _FieldBlock | None = None
+    good_block: _FieldBlock | None = None
 
     def neighbours(self, h_from=None):
         """Current neighbour lists: rebuilt unless the skin still covers every needed pair.
@@ -1037,7 +1137,7 @@ class _Run:
             if (moved <= 0.25 * skin * plan.search_radius_factor * float(lists.h.min())
                     and np.all(state["h"] <= (1 + 0.5 * skin) * lists.h)):
                 return lists.nbrs
-        lists.nbrs = neighbour_lists(state["x"], state["h"] * (1 + skin),
+        lists.nbrs = neighbour_lists(state["x"], state["h"] * (1 + skin) if skin > 0 else state["h"],
                                      plan.search_radius_factor, self.scene.neighbours)
         if skin > 0:
             lists.x = state["x"].copy()
@@ -1053,16 +1153,26 @@ class _Run:
             state[f][...] = 0.0
         nbrs = None
         h_from = None                   # the effect that last wrote h
-        for k, eff in enumerate(self.scene.effects):
+        effects = self.scene.effects
+        k = 0
+        while k < len(effects):
+            eff = effects[k]
             if k == plan.first_list_at or k in plan.rebuild_before:   # first user, or h changed
                 t0 = time.perf_counter()
                 nbrs = self.neighbours(h_from)
                 timings["neighbour_search"] += time.perf_counter() - t0
             t0 = time.perf_counter()
-            eff.compute(state, nbrs, self.ctx)
-            timings[eff.name] += time.perf_counter() - t0
-            if "h" in eff.provides:
-                h_from = eff
+            fused = plan.fused.get(k)
+            if fused is None:
+                eff.compute(state, nbrs, self.ctx)
+                timings[eff.name] += time.perf_counter() - t0
+                if "h" in eff.provides:
+                    h_from = eff
+                k += 1
+            else:                       # effects k and k + 1 in one pair loop (neither writes h)
+                fused(eff, effects[k + 1], state, nbrs, self.ctx)
+                timings[f"{eff.name}+{effects[k + 1].name}"] += time.perf_counter() - t0
+                k += 2
         self.evaluating += time.perf_counter() - t_eval
 
     def record(self):
@@ -1084,11 +1194,20 @@ class _Run:
 
     def keep_last_good(self):
         """Copy the state into the reused buffers of the last good state; returns them."""
-        for k, val in self.state.items():
-            if k not in self.good or self.good[k].shape != val.shape:
-                self.good[k] = np.empty_like(val)
-            np.copyto(self.good[k], val)
-        return self.good
+        state, block = self.state, self.block
+        if block is not None and block.holds(state):          # one copy of one array
+            if self.good_block is None:
+                self.good_block = block.empty_like()
+                self.good = self.good_block.fields
+            np.copyto(self.good_block.data, block.data)
+            return self.good
+        good = self.good = {} if self.good_block is not None else self.good
+        self.good_block = None
+        for k, val in state.items():
+            if k not in good or good[k].shape != val.shape or good[k].dtype != val.dtype:
+                good[k] = np.empty_like(val)
+            np.copyto(good[k], val)
+        return good
 
     def write_checkpoint(self, checkpoints):
         """Write the whole run state to ``checkpoints.path(step)``."""
@@ -1103,25 +1222,20 @@ def _allocate(scene, plan, saved):
     """The run's state: every field of the plan, from the checkpoint, the particles or zeros."""
     n, d = scene.particles.n, scene.particles.dim
 
-    def zeros(f):
-        return np.zeros((n, d)) if FIELDS[f][0] == "vector" else np.zeros(n)
-
-    state = {}
-    for f in plan.fields:
+    names = plan.fields + plan.derivative_fields
+    block = _FieldBlock.of({f: (n, d) if FIELDS[f][0] == "vector" else (n,) for f in names})
+    state = block.fields                # zeros, then the checkpoint's or the particles' values
+    for f in names:
         if saved is not None:
-            state[f] = saved["state"][f]
-        elif f in scene.particles.fields:
-            state[f] = scene.particles.fields[f].copy()
-        else:
-            state[f] = zeros(f)
-    for f in plan.derivative_fields:
-        state[f] = saved["state"][f] if saved is not None else zeros(f)
-    timings = {e.name: 0.0 for e in scene.effects}
+            state[f][...] = saved["state"][f]
+        elif f in scene.particles.fields and f in plan.fields:
+            state[f][...] = scene.particles.fields[f]
+    timings = {name: 0.0 for name in plan.parts(scene.effects)}
     if plan.uses_neighbours:
         timings["neighbour_search"] = 0.0
     timings["integrator"] = 0.0
     return _Run(scene=scene, plan=plan, state=state, ctx=Context(kernel=scene.kernel, dim=d),
-                timings=timings)
+                timings=timings, block=block)
 
 
 def _start(r, check):
@@ -1211,7 +1325,7 @@ def _advance(r, step_fn, dt, check):
     tc = r.scene.time
     r.t = r.step * tc.dt if tc.n_steps is not None else r.t + dt
     if check:
-        _check_state(r.state, r.plan, r.step, r.t, last_good, r.scene, dt)
+        _check_state(r.state, r.plan, r.step, r.t, last_good, r.scene, dt, r.block)
     r.dts.append(dt)
     r.record()
     if check:
@@ -1259,7 +1373,8 @@ def _finish(r, wall0):
                      allocated=plan.fields + plan.derivative_fields, snapshots=r.snapshots,
                      dt_limited_by=r.limiter if r.scene.time.adaptive else {},
                      neighbour_builds=(r.lists.builds, r.lists.uses),
-                     neighbour_lists_derived=r.lists.derived, stopped_by=r.stopped_by)
+                     neighbour_lists_derived=r.lists.derived, stopped_by=r.stopped_by,
+                     fused_pair_loops=[n for n in plan.parts(r.scene.effects) if "+" in n])
 
 
 def run(scene: Scene, check: bool = True, progress: Callable[[int, float], object] | None = None,

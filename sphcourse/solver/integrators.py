@@ -42,6 +42,50 @@ def axpy(out: np.ndarray, y: np.ndarray, a: float, x: np.ndarray) -> np.ndarray:
     return out
 
 
+def _open(x, v, a, v_half, e, dedt, e_half, dt, half, evolve_e):
+    """The first half of a leapfrog step on flat arrays, element by element as :func:`axpy` does it.
+
+    v_half = v + dt/2 a; x += dt v_half; v = v_half + dt/2 a (the predicted velocity); and the
+    same half kicks for e. One compiled call instead of five: at a few hundred particles
+    each call costs more than its arithmetic.
+    """
+    for b in prange((v.size + _BLOCK - 1) // _BLOCK):
+        for k in range(b * _BLOCK, min(v.size, (b + 1) * _BLOCK)):
+            vh = v[k] + half * a[k]
+            v_half[k] = vh
+            x[k] = x[k] + dt * vh
+            v[k] = vh + half * a[k]
+    if evolve_e:
+        for b in prange((e.size + _BLOCK - 1) // _BLOCK):
+            for k in range(b * _BLOCK, min(e.size, (b + 1) * _BLOCK)):
+                eh = e[k] + half * dedt[k]
+                e_half[k] = eh
+                e[k] = eh + half * dedt[k]
+
+
+def _close(v, v_half, a, e, e_half, dedt, half, evolve_e):
+    """The closing half kicks: v = v_half + dt/2 a, e = e_half + dt/2 de/dt (flat arrays)."""
+    for b in prange((v.size + _BLOCK - 1) // _BLOCK):
+        for k in range(b * _BLOCK, min(v.size, (b + 1) * _BLOCK)):
+            v[k] = v_half[k] + half * a[k]
+    if evolve_e:
+        for b in prange((e.size + _BLOCK - 1) // _BLOCK):
+            for k in range(b * _BLOCK, min(e.size, (b + 1) * _BLOCK)):
+                e[k] = e_half[k] + half * dedt[k]
+
+
+_open_serial, _open_parallel = serial_and_parallel(_open)
+_close_serial, _close_parallel = serial_and_parallel(_close)
+
+
+def _flat(a):
+    """``a`` as a 1-D view if it is a C-contiguous float64 array, else None."""
+    return a.reshape(-1) if a.flags.c_contiguous and a.dtype == np.float64 else None
+
+
+_NONE = np.empty(0)         # the e and de/dt of a run that does not evolve e
+
+
 def leapfrog_kdk(state: dict, dt: float, evaluate: Callable[[], object], evolve_e: bool) -> None:
     r"""Kick–drift–kick leapfrog, second order (the default).
 
@@ -58,6 +102,24 @@ def leapfrog_kdk(state: dict, dt: float, evaluate: Callable[[], object], evolve_
     """
     x, v, a = state["x"], state["v"], state["dvdt"]
     half = 0.5 * dt
+    flat = [_flat(q) for q in (x, v, a)]
+    flat_e = [_flat(state["e"]), _flat(state["dedt"])] if evolve_e else [_NONE, _NONE]
+    if all(q is not None for q in flat) and all(q is not None for q in flat_e):
+        v_half, e_half = np.empty_like(flat[1]), np.empty_like(flat_e[0])
+        big = v.shape[0] >= PARALLEL_MIN_STREAM
+        (_open_parallel if big else _open_serial)(*flat, v_half, flat_e[0], flat_e[1], e_half, float(dt),
+                                                  half, evolve_e)
+        evaluate()
+        a = _flat(state["dvdt"])
+        dedt = _flat(state["dedt"]) if evolve_e else flat_e[1]
+        if a is not None and dedt is not None:
+            (_close_parallel if big else _close_serial)(flat[1], v_half, a, flat_e[0], e_half, dedt, half,
+                                                        evolve_e)
+        else:                           # an effect left a derivative in another layout
+            axpy(v, v_half.reshape(v.shape), half, state["dvdt"])
+            if evolve_e:
+                axpy(state["e"], e_half.reshape(state["e"].shape), half, state["dedt"])
+        return
     v_half = axpy(np.empty_like(v), v, half, a)     # v_half = v + dt/2 a
     axpy(x, x, dt, v_half)                          # x += dt v_half
     axpy(v, v_half, half, a)                  # predicted velocity for the force evaluation

@@ -63,9 +63,31 @@ def as_positions(x: ArrayLike) -> np.ndarray:
         x = x[:, None]
     if x.ndim != 2 or x.shape[1] not in (1, 2, 3):
         raise ValueError(f"positions must have shape (N,) or (N, d) with d in 1..3, got {x.shape}")
-    if not np.all(np.isfinite(x)):
+    x = np.ascontiguousarray(x)
+    if not _all_finite(x.reshape(-1)):
         raise ValueError("positions contain NaN or inf")
-    return np.ascontiguousarray(x)
+    return x
+
+
+@jit
+def _all_finite(a):
+    """Whether no value of the 1-D array ``a`` is NaN or inf (a - a is 0 only for finite a).
+
+    (One compiled pass: numpy's ``isfinite(a).all()`` cost more than a 1-D search's work.)
+    """
+    ok = True
+    for k in range(a.size):
+        ok &= (a[k] - a[k]) == 0.0
+    return ok
+
+
+@jit
+def _all_positive(a):
+    """Whether every value of the 1-D array ``a`` is > 0 (NaN is not)."""
+    ok = True
+    for k in range(a.size):
+        ok &= a[k] > 0.0
+    return ok
 
 
 def _check_radius(radius):
@@ -837,6 +859,76 @@ def _two_level_lists(x, h, support, gather, h_cut):
 SMALL_SEARCH_N = PARALLEL_MIN_N
 
 
+@jit(inline="always")
+def _accept_1d(xs0, hs, s, t, half, rg2, gather, rc2):
+    """:func:`_scan`'s test of the pair (s, t) on a line: the same number (e^2 + 0.0 + 0.0 is e^2)."""
+    e = xs0[s] - xs0[t]
+    acc = e * e
+    if rc2 > 0.0:
+        ok = acc <= rc2
+    elif gather:
+        ok = acc <= rg2
+    else:
+        rad = half * (hs[s] + hs[t])
+        ok = acc <= rad * rad
+    return ok & (t != s)
+
+
+@jit
+def _lists_1d(xs0, hs, order, start, support, gather, rc2, idx_like):
+    """The lists of :func:`_small_cell_lists` on a line, in one pass over the candidates.
+
+    On a line the five cells around a particle's cell are one contiguous run of the sorted
+    particles. The candidates are tested in the order :func:`_scan` visits them and the
+    accepted ones written list after list in sorted order (each written always, kept only
+    if accepted: no branch); the same lists entry for entry. When the particles' indices
+    are already in sorted order (a tube whose particles have not crossed) those lists are
+    the result; else they are copied into particle order.
+    """
+    n = hs.size
+    ncell = start.size - 1
+    half = 0.5 * support
+    bound = 1                           # every candidate of every particle, +1 for the last write
+    for c in range(ncell):
+        bound += (start[c + 1] - start[c]) * (start[min(c + _REACH + 1, ncell)] - start[max(c - _REACH, 0)])
+    buf = np.empty(bound, idx_like.dtype)
+    cnt = np.zeros(n, np.int64)         # in sorted order
+    p = 0
+    c = 0
+    for s in range(n):
+        while start[c + 1] <= s:        # the cell of sorted particle s
+            c += 1
+        lo = start[max(c - _REACH, 0)]
+        hi = start[min(c + _REACH + 1, ncell)]
+        p0 = p
+        rg = support * hs[s]
+        rg2 = rg * rg
+        for t in range(lo, hi):
+            buf[p] = order[t]
+            p += _accept_1d(xs0, hs, s, t, half, rg2, gather, rc2)
+        cnt[s] = p - p0
+    offsets = np.zeros(n + 1, np.int64)
+    in_order = True
+    for s in range(n):
+        in_order &= order[s] == s
+    if in_order:
+        for s in range(n):
+            offsets[s + 1] = offsets[s] + cnt[s]
+        return offsets, buf[:p]
+    for s in range(n):
+        offsets[order[s] + 1] = cnt[s]
+    for i in range(n):
+        offsets[i + 1] += offsets[i]
+    idx = np.empty(p, idx_like.dtype)
+    q = 0
+    for s in range(n):
+        o = offsets[order[s]]
+        for k in range(cnt[s]):
+            idx[o + k] = buf[q + k]
+        q += cnt[s]
+    return offsets, idx
+
+
 @jit
 def _small_cell_lists(x, h, support, max_cells, gather, idx_like, spread_checked=False):
     """The lists :func:`_cell_lists` gives, in one serial call (for n < :data:`SMALL_SEARCH_N`).
@@ -874,6 +966,9 @@ def _small_cell_lists(x, h, support, max_cells, gather, idx_like, spread_checked
         if same:
             rad = 0.5 * support * (hs[0] + hs[0])
             rc2 = rad * rad
+    if d == 1:
+        offsets, idx = _lists_1d(xs[0], hs, order, start, support, gather, rc2, idx_like)
+        return True, offsets, idx
     t0 = np.empty(_MAX_ROWS, np.int64)
     t1 = np.empty(_MAX_ROWS, np.int64)
     ncell = start.size - 1
@@ -1024,8 +1119,10 @@ def neighbour_lists(x: ArrayLike, h: ArrayLike, support: float = 2.0, method: st
     """
     x = as_positions(x)
     n = x.shape[0]
-    h = np.ascontiguousarray(np.broadcast_to(np.asarray(h, dtype=np.float64), (n,)))
-    if not np.all(h > 0):
+    h = np.asarray(h, dtype=np.float64)
+    if h.shape != (n,) or not h.flags.c_contiguous:     # (broadcast_to costs more than the search at n ~ 400)
+        h = np.ascontiguousarray(np.broadcast_to(h, (n,)))
+    if not _all_positive(h):
         raise ValueError("smoothing lengths must be positive")
     if method not in SEARCHES:
         raise ValueError(f"unknown neighbour search {method!r}; known: {', '.join(sorted(SEARCHES))}")

@@ -28,6 +28,33 @@ EFFECTS = {
 }
 
 
+#: (first, second) -> "module:function": one pair loop that the engine runs in place of two
+#: effects a scene declares one directly after the other (``Scene(fuse_pair_loops=False)``
+#: switches it off). The function, ``f(first, second, state, nbrs, ctx)``, must do what the
+#: two effects' ``compute`` do in turn, to round-off (``tests/test_fused.py`` checks every entry).
+FUSIONS = {
+    ("pressure_force", "monaghan_viscosity"): "sphcourse.solver.effects.fused:pressure_then_viscosity",
+}
+
+
+def fusion_for(first: Effect, second: Effect):
+    """The fused compute of :data:`FUSIONS` for the effects ``first`` then ``second``, or None.
+
+    Only the registered classes themselves fuse (a subclass may compute something else).
+
+    Returns
+    -------
+    callable or None
+        ``f(first, second, state, nbrs, ctx)``.
+    """
+    target = FUSIONS.get((first.name, second.name))
+    if target is None or type(first) is not effect_class(first.name) \
+            or type(second) is not effect_class(second.name):
+        return None
+    module, func = target.split(":")
+    return getattr(importlib.import_module(module), func)
+
+
 def effect_class(name: str) -> type[Effect]:
     """The class registered under ``name`` (imports its module).
 
@@ -110,5 +137,6 @@ def __getattr__(name):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__ = ["EFFECTS", "FIELDS", "Context", "Effect", "Param", "effect_class", "make_effect", "providers",
+__all__ = ["EFFECTS", "FIELDS", "FUSIONS", "Context", "Effect", "Param", "effect_class", "fusion_for",
+           "make_effect", "providers",
            *_STUDENT_NAMES]

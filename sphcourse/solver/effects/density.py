@@ -39,8 +39,33 @@ def _density_terms(kernel_id, args):
         w[k] = w[k] * _pow_dim(inv_h, d) * _shape(kernel_id, d, np.sqrt(r2[k]) * inv_h)
 
 
+@jit(inline="always")
+def _density_row_1d(i, x, m, h, idx, k0, k1, kernel_id):
+    """sum_j m_j W_ij / sigma of particle i's neighbours in 1-D, pair after pair (Eqns. 2 and 7).
+
+    In 1-D the lists are too short for the gather into contiguous arrays to pay (see
+    :func:`~sphcourse.solver.effects.pressure._pressure_row_1d`): one scalar loop in list
+    order, with r = |x_ij|.
+    """
+    xi0 = x[i, 0]
+    hi = h[i]
+    inv_hi = 1.0 / hi
+    acc = 0.0
+    for k in range(k0, k1):
+        j = idx[k]
+        hj = h[j]
+        inv_h = inv_hi if hj == hi else 2.0 / (hi + hj)     # 1 / h_ij (Eqn. 7; the same number)
+        acc += m[j] * inv_h * _shape(kernel_id, 1, abs(xi0 - x[j, 0]) * inv_h)
+    return acc
+
+
 def _density_sum(x, m, h, off, idx, kernel_id, sigma, rho):
     n, d = x.shape
+    if d == 1:
+        for i in prange(n):
+            self_term = m[i] * (1.0 / h[i]) * _shape(kernel_id, 1, 0.0)
+            rho[i] = sigma * (self_term + _density_row_1d(i, x, m, h, idx, off[i], off[i + 1], kernel_id))
+        return
     for ch in prange((n + CHUNK - 1) // CHUNK):
         i0, i1, most = chunk_rows(off, ch, CHUNK)
         scratch = np.empty((3, most))
@@ -63,14 +88,6 @@ def _density_sum(x, m, h, off, idx, kernel_id, sigma, rho):
                     e1 = xi1 - x[j, 1]
                     e2 = xi2 - x[j, 2]
                     r2[k] = e0 * e0 + e1 * e1 + e2 * e2
-                    hj[k] = h[j]
-                    w[k] = m[j]
-            elif d == 1:                    # _dist2's number (0.0 + y is y), without the axis loop
-                xi0 = x[i, 0]
-                for k in range(nn):
-                    j = idx[b0 + k]
-                    e0 = xi0 - x[j, 0]
-                    r2[k] = e0 * e0
                     hj[k] = h[j]
                     w[k] = m[j]
             else:

@@ -37,11 +37,50 @@ def _pressure_terms(kernel_id, args):
         g[k] = gk
 
 
+@jit(inline="always")
+def _pressure_row_1d(i, x, v, m, h, prho2, idx, k0, k1, kernel_id, sigma, asymmetric):
+    """The pressure terms of particle i in 1-D, pair after pair: (dv_i/dt, de_i/dt).
+
+    In 1-D the lists are short (a few tens of neighbours) and the gather into contiguous
+    arrays that lets the 3-D loop vectorise costs more than it saves: one scalar loop, with
+    r = |x_ij| (which is sqrt(x_ij^2) exactly), sums the pairs in list order.
+    """
+    xi0 = x[i, 0]
+    vi0 = v[i, 0]
+    hi = h[i]
+    inv_hi = 1.0 / hi
+    Pi_i = prho2[i]
+    acc = 0.0
+    heat = 0.0
+    for k in range(k0, k1):
+        j = idx[k]
+        e0 = xi0 - x[j, 0]
+        vdx = (vi0 - v[j, 0]) * e0
+        r = abs(e0)
+        hj = h[j]
+        inv_h = inv_hi if hj == hi else 2.0 / (hi + hj)     # 1 / h_ij (Eqn. 7; the same number)
+        F = sigma * (inv_h * inv_h) * _dshape(kernel_id, 1, r * inv_h) / r
+        g = m[j] * (Pi_i + prho2[j]) * F if r > 0.0 else 0.0
+        acc -= g * e0
+        if asymmetric:                  # heating by p_i / rho_i^2 alone: 2 P_i / (P_i + P_j) of it
+            heat += 0.5 * g * (vdx * (2.0 * Pi_i / (Pi_i + prho2[j]) if Pi_i > 0.0 else 0.0))
+        else:
+            heat += 0.5 * g * vdx
+    return acc, heat
+
+
 def _pressure(x, v, m, h, rho, p, off, idx, kernel_id, sigma, dvdt, dedt, asymmetric):
     n, d = x.shape
     prho2 = np.empty(n)                 # p / rho^2 once per particle, not once per pair
     for i in range(n):                  # (a vectorised loop: not worth a parallel region)
         prho2[i] = p[i] / (rho[i] * rho[i])
+    if d == 1:
+        for i in prange(n):
+            acc, heat = _pressure_row_1d(i, x, v, m, h, prho2, idx, off[i], off[i + 1], kernel_id, sigma,
+                                         asymmetric)
+            dvdt[i, 0] += acc
+            dedt[i] += heat
+        return
     for ch in prange((n + CHUNK - 1) // CHUNK):
         i0, i1, most = chunk_rows(off, ch, CHUNK)
         scratch = np.empty((7, most))
@@ -79,20 +118,6 @@ def _pressure(x, v, m, h, rho, p, off, idx, kernel_id, sigma, dvdt, dedt, asymme
                     hj[k] = h[j]
                     g[k] = m[j] * (Pi_i + prho2[j])
                     if asymmetric:          # heating by p_i / rho_i^2 alone: 2 P_i / (P_i + P_j) of it
-                        vdx[k] *= 2.0 * Pi_i / (Pi_i + prho2[j]) if Pi_i > 0.0 else 0.0
-            elif d == 1:                    # the same numbers (0.0 + y is y), without the axis loop
-                xi0 = x[i, 0]
-                vi0 = v[i, 0]
-                dx0 = dx[0]
-                for k in range(nn):
-                    j = idx[b0 + k]
-                    e0 = xi0 - x[j, 0]
-                    dx0[k] = e0
-                    r2[k] = e0 * e0
-                    vdx[k] = (vi0 - v[j, 0]) * e0
-                    hj[k] = h[j]
-                    g[k] = m[j] * (Pi_i + prho2[j])
-                    if asymmetric:
                         vdx[k] *= 2.0 * Pi_i / (Pi_i + prho2[j]) if Pi_i > 0.0 else 0.0
             else:
                 for k in range(nn):

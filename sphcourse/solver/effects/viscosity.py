@@ -77,23 +77,6 @@ def _gather_approaching(i, x, v, m, h, rho, c, idx, k0, k1, dx, r2, vdx, hj, mj,
             cj[na] = c[j]
             rhoj[na] = rho[j]
             na += (vdotx < 0.0) & (acc != 0.0)
-    elif d == 1:                    # the same numbers (0.0 + y is y), without the axis loop
-        xi0 = x[i, 0]
-        vi0 = v[i, 0]
-        dx0 = dx[0]
-        for k in range(k0, k1):
-            j = idx[k]
-            e0 = xi0 - x[j, 0]
-            acc = e0 * e0
-            vdotx = (vi0 - v[j, 0]) * e0
-            dx0[na] = e0
-            r2[na] = acc
-            vdx[na] = vdotx
-            hj[na] = h[j]
-            mj[na] = m[j]
-            cj[na] = c[j]
-            rhoj[na] = rho[j]
-            na += (vdotx < 0.0) & (acc != 0.0)
     else:
         for k in range(k0, k1):
             j = idx[k]
@@ -114,9 +97,56 @@ def _gather_approaching(i, x, v, m, h, rho, c, idx, k0, k1, dx, r2, vdx, hj, mj,
     return na
 
 
+@jit(inline="always")
+def _viscosity_row_1d(i, x, v, m, h, rho, c, idx, k0, k1, kernel_id, sigma, alpha, beta, eps2):
+    """The viscosity terms of particle i in 1-D, pair after pair: (dv_i/dt, de_i/dt, max -phi_ij).
+
+    As :func:`~sphcourse.solver.effects.pressure._pressure_row_1d`: the 1-D lists are too
+    short for the gather to pay, so one scalar loop over the approaching pairs (Eqn. 3:
+    Pi_ij = 0 for the others), with r = |x_ij|.
+    """
+    xi0 = x[i, 0]
+    vi0 = v[i, 0]
+    hi = h[i]
+    inv_hi = 1.0 / hi
+    ci = c[i]
+    rhoi = rho[i]
+    acc = 0.0
+    heat = 0.0
+    top = 0.0
+    for k in range(k0, k1):
+        j = idx[k]
+        e0 = xi0 - x[j, 0]
+        vdx = (vi0 - v[j, 0]) * e0
+        if vdx < 0.0 and e0 != 0.0:
+            r = abs(e0)
+            hj = h[j]
+            hij = 0.5 * (hi + hj)                                   # Eqn. 7
+            inv_h = inv_hi if hj == hi else 1.0 / hij               # (the same number)
+            phi = hij * vdx / (e0 * e0 + eps2 * hij * hij)          # Eqn. 4, varphi = eps h_ij
+            cbar = 0.5 * (ci + c[j])                                # Eqn. 6
+            rhobar = 0.5 * (rhoi + rho[j])                          # Eqn. 5
+            Pi = (-alpha * cbar * phi + beta * phi * phi) / rhobar  # Eqn. 3
+            F = sigma * (inv_h * inv_h) * _dshape(kernel_id, 1, r * inv_h) / r
+            g = m[j] * Pi * F
+            if F != 0.0:                    # F = 0: outside the support (a skin)
+                top = max(top, -phi)
+            acc -= g * e0
+            heat += 0.5 * g * vdx
+    return acc, heat, top
+
+
 def _monaghan(x, v, m, h, rho, c, off, idx, kernel_id, sigma, alpha, beta, eps, dvdt, dedt, mu_max):
     n, d = x.shape
     eps2 = eps * eps
+    if d == 1:
+        for i in prange(n):
+            acc, heat, top = _viscosity_row_1d(i, x, v, m, h, rho, c, idx, off[i], off[i + 1], kernel_id,
+                                               sigma, alpha, beta, eps2)
+            dvdt[i, 0] += acc
+            dedt[i] += heat
+            mu_max[i] = top
+        return
     for ch in prange((n + CHUNK - 1) // CHUNK):
         i0, i1, most = chunk_rows(off, ch, CHUNK)
         scratch = np.empty((10, most))
