@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 from numba import literally
 
-from sphcourse.solver._jit import jit, pick, prange, serial_and_parallel
+from sphcourse.solver._jit import PARALLEL_MIN_N, jit, pick, prange, serial_and_parallel
 from sphcourse.solver.effects.base import Context, Effect, Param
 from sphcourse.solver.kernels import (
     Kernel,
@@ -106,13 +106,46 @@ def _density_sum(x, m, h, off, idx, kernel_id, sigma, rho):
 _density_serial, _density_parallel = serial_and_parallel(_density_sum)
 
 
+@jit
+def _density_pairs_1d(x, m, h, off, idx, kernel_id, sigma, rho):
+    """The density sum of a small 1-D run with each pair's kernel evaluated once.
+
+    The pair (i, j) is taken from the list of its lower index and added to both sums:
+    W_ij = W_ji (h_ij is symmetric), so half the kernel evaluations of the gather.
+    Serial: the scatter into j's sum would race between threads (the engine uses it below
+    PARALLEL_MIN_N particles, where the kernels run on one thread anyway). The same terms as
+    :func:`_density_sum`, summed in another order.
+    """
+    n = x.shape[0]
+    s = np.zeros(n)
+    for i in range(n):
+        xi0 = x[i, 0]
+        hi = h[i]
+        inv_hi = 1.0 / hi
+        mi = m[i]
+        acc = 0.0
+        for k in range(off[i], off[i + 1]):
+            j = idx[k]
+            if j <= i:
+                continue                # taken from j's list
+            hj = h[j]
+            inv_h = inv_hi if hj == hi else 2.0 / (hi + hj)     # 1 / h_ij (Eqn. 7; the same number)
+            w = inv_h * _shape(kernel_id, 1, abs(xi0 - x[j, 0]) * inv_h)
+            acc += m[j] * w
+            s[j] += mi * w
+        s[i] += acc
+    for i in range(n):
+        rho[i] = sigma * (m[i] * (1.0 / h[i]) * _shape(kernel_id, 1, 0.0) + s[i])
+
+
 def density_sum(x: np.ndarray, m: np.ndarray, h: np.ndarray, nbrs: Neighbours, kernel: Kernel, dim: int,
                 out: np.ndarray | None = None) -> np.ndarray:
     r"""Density summation :math:`\rho_i = \sum_j m_j W(r_{ij}, h_{ij})` (Eqn. 2, line 1).
 
     The self-term :math:`m_i W(0, h_i)` is included; pairs use the mean smoothing
     length :math:`h_{ij} = (h_i + h_j)/2` of Eqn. (7), which keeps the sum symmetric.
-    Each particle gathers its own sum (in parallel for large N).
+    Each particle gathers its own sum (in parallel for large N); a small 1-D run evaluates
+    each pair's kernel once and adds it to both sums (:func:`_density_pairs_1d`).
 
     Parameters
     ----------
@@ -130,8 +163,11 @@ def density_sum(x: np.ndarray, m: np.ndarray, h: np.ndarray, nbrs: Neighbours, k
     """
     kernel_id = compiled_id(kernel)
     rho = np.empty(x.shape[0]) if out is None else out
-    pick(_density_serial, _density_parallel, x.shape[0])(
-        x, m, h, nbrs.offsets, nbrs.idx, kernel_id, kernel.norm(dim), rho)
+    if x.shape[1] == 1 and x.shape[0] < PARALLEL_MIN_N:       # each pair once, on one thread
+        _density_pairs_1d(x, m, h, nbrs.offsets, nbrs.idx, kernel_id, kernel.norm(dim), rho)
+    else:
+        pick(_density_serial, _density_parallel, x.shape[0])(
+            x, m, h, nbrs.offsets, nbrs.idx, kernel_id, kernel.norm(dim), rho)
     return rho
 
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import literally
 
-from sphcourse.solver._jit import jit, pick, prange, serial_and_parallel
+from sphcourse.solver._jit import PARALLEL_MIN_N, jit, pick, prange, serial_and_parallel
 from sphcourse.solver.effects.base import Context, Effect
 from sphcourse.solver.effects.pressure import ENERGY_FORMS
 from sphcourse.solver.kernels import Kernel, _dshape, _for_kernel, _lane_dot, _lane_sum, _pow_dim, compiled_id
@@ -205,6 +205,73 @@ def _pressure_viscosity(x, v, m, h, rho, p, c, off, idx, kernel_id, sigma, alpha
 _pv_serial, _pv_parallel = serial_and_parallel(_pressure_viscosity)
 
 
+@jit
+def _pv_pairs_1d(x, v, m, h, rho, p, c, off, idx, kernel_id, sigma, alpha, beta, eps, dvdt, dedt, mu_max,
+                 asymmetric):
+    """The pressure and viscosity of a small 1-D run with each pair evaluated once.
+
+    The pair (i, j) is taken from the list of its lower index: its factor
+    (P_i + P_j + Pi_ij) F_ij is symmetric, so it gives i's terms with m_j and j's with m_i
+    (the accelerations exactly equal and opposite). Serial: the scatter into j would race
+    between threads (the engine uses it below PARALLEL_MIN_N particles, where the kernels run
+    on one thread anyway). The same terms as :func:`_pressure_viscosity`, in another order.
+    """
+    n = x.shape[0]
+    eps2 = eps * eps
+    prho2 = np.empty(n)
+    for i in range(n):
+        prho2[i] = p[i] / (rho[i] * rho[i])
+        mu_max[i] = 0.0
+    for i in range(n):
+        xi0 = x[i, 0]
+        vi0 = v[i, 0]
+        hi = h[i]
+        inv_hi = 1.0 / hi
+        ci = c[i]
+        rhoi = rho[i]
+        Pi_i = prho2[i]
+        mi = m[i]
+        acc = 0.0
+        heat = 0.0
+        top = mu_max[i]                 # (the pairs with lower indices are in already)
+        for k in range(off[i], off[i + 1]):
+            j = idx[k]
+            if j <= i:
+                continue                # taken from j's list
+            e0 = xi0 - x[j, 0]
+            vdx = (vi0 - v[j, 0]) * e0
+            r = abs(e0)
+            hj = h[j]
+            inv_h = inv_hi if hj == hi else 2.0 / (hi + hj)     # 1 / h_ij (Eqn. 7; the same number)
+            F = sigma * (inv_h * inv_h) * _dshape(kernel_id, 1, r * inv_h) / r
+            visc = 0.0
+            if vdx < 0.0 and r > 0.0:
+                hij = 0.5 * (hi + hj)
+                phi = hij * vdx / (e0 * e0 + eps2 * hij * hij)          # Eqn. 4
+                cbar = 0.5 * (ci + c[j])                                # Eqn. 6
+                rhobar = 0.5 * (rhoi + rho[j])                          # Eqn. 5
+                visc = (-alpha * cbar * phi + beta * phi * phi) / rhobar  # Eqn. 3
+                if F != 0.0:
+                    top = max(top, -phi)
+                    mu_max[j] = max(mu_max[j], -phi)
+            if r > 0.0:
+                G = (Pi_i + prho2[j] + visc) * F
+                acc -= m[j] * G * e0
+                dvdt[j, 0] += mi * G * e0
+                if asymmetric:          # heating by each one's own p / rho^2: 2 P / (P_i + P_j) of it
+                    pp = Pi_i + prho2[j]
+                    wi = pp * (2.0 * Pi_i / pp if Pi_i > 0.0 else 0.0)
+                    wj = pp * (2.0 * prho2[j] / pp if prho2[j] > 0.0 else 0.0)
+                    heat += 0.5 * m[j] * ((wi + visc) * F) * vdx
+                    dedt[j] += 0.5 * mi * ((wj + visc) * F) * vdx
+                else:
+                    heat += 0.5 * m[j] * G * vdx
+                    dedt[j] += 0.5 * mi * G * vdx
+        dvdt[i, 0] += acc
+        dedt[i] += heat
+        mu_max[i] = top
+
+
 def pressure_and_viscosity(x: np.ndarray, v: np.ndarray, m: np.ndarray, h: np.ndarray, rho: np.ndarray,
                            p: np.ndarray, c: np.ndarray, nbrs: Neighbours, kernel: Kernel, dim: int,
                            alpha: float = 1.0, beta: float = 1.0, eps: float = 0.1,
@@ -226,7 +293,8 @@ def pressure_and_viscosity(x: np.ndarray, v: np.ndarray, m: np.ndarray, h: np.nd
     :func:`~sphcourse.solver.effects.pressure.pressure_force` followed by
     :func:`~sphcourse.solver.effects.viscosity.monaghan_viscosity` with the same arguments
     (``energy_form="asymmetric"`` changes the pressure's heating as there), to round-off.
-    Results are added into ``dvdt`` and ``dedt`` if given; ``mu_max`` is overwritten.
+    Results are added into ``dvdt`` and ``dedt`` if given; ``mu_max`` is overwritten. A small
+    1-D run evaluates each pair once for both particles (:func:`_pv_pairs_1d`).
 
     Returns
     -------
@@ -242,9 +310,10 @@ def pressure_and_viscosity(x: np.ndarray, v: np.ndarray, m: np.ndarray, h: np.nd
     dvdt = np.zeros_like(x) if dvdt is None else dvdt
     dedt = np.zeros(n) if dedt is None else dedt
     mu_max = np.zeros(n) if mu_max is None else mu_max
-    pick(_pv_serial, _pv_parallel, n)(
-        x, v, m, h, rho, p, c, nbrs.offsets, nbrs.idx, kernel_id, kernel.norm(dim), float(alpha), float(beta),
-        float(eps), dvdt, dedt, mu_max, energy_form == "asymmetric")
+    small_line = x.shape[1] == 1 and n < PARALLEL_MIN_N          # each pair once, on one thread
+    kernel_loop = _pv_pairs_1d if small_line else pick(_pv_serial, _pv_parallel, n)
+    kernel_loop(x, v, m, h, rho, p, c, nbrs.offsets, nbrs.idx, kernel_id, kernel.norm(dim), float(alpha),
+                float(beta), float(eps), dvdt, dedt, mu_max, energy_form == "asymmetric")
     return dvdt, dedt, mu_max
 
 
