@@ -113,10 +113,14 @@ def bench_scaling(ns, repeats):
                      "time_per_step_s": t / res.steps,
                      "particle_steps_per_s": npart * res.steps / t,
                      "neighbour_share": res.timings.get("neighbour_search", 0.0) / res.wall_time})
-    npart = np.array([r["particles"] for r in rows], dtype=float)
-    tstep = np.array([r["time_per_step_s"] for r in rows])
-    b, a = np.polyfit(npart, tstep, 1)
-    return {"rows": rows, "overhead_per_step_s": float(a), "time_per_particle_step_s": float(b)}
+    # the fit over the runs of one code path: below PARALLEL_MIN_N the kernels run on one
+    # thread (and a 1-D run takes each pair once); above it they are other loops, in parallel
+    serial = [r for r in rows if r["particles"] < PARALLEL_MIN_N]
+    npart = np.array([r["particles"] for r in serial], dtype=float)
+    tstep = np.array([r["time_per_step_s"] for r in serial])
+    b, a = np.polyfit(npart, tstep, 1) if len(serial) >= 2 else (np.nan, np.nan)
+    return {"rows": rows, "overhead_per_step_s": float(a), "time_per_particle_step_s": float(b),
+            "fit_below_particles": PARALLEL_MIN_N}
 
 
 def _lattice_scene(n1, n_steps, seed=0):
@@ -253,11 +257,14 @@ def _md_sod_and_scaling(res):
     for r in sc["rows"]:
         lines.append(f"| {r['particles']} | {r['time_per_step_s'] * 1e3:.3f} | "
                      f"{r['particle_steps_per_s']:.3g} | {r['neighbour_share']:.0%} |")
+    below = sc.get("fit_below_particles")
+    over = (f"over the runs below {below} particles (one code path: above it the kernels are other "
+            "loops, run in parallel)" if below else
+            f"(rough where the parallel kernels switch on, at {PARALLEL_MIN_N} particles)")
     lines += ["",
-              f"A straight-line fit gives a fixed overhead of {sc['overhead_per_step_s'] * 1e6:.0f} µs "
-              f"per step and {sc['time_per_particle_step_s'] * 1e9:.0f} ns per particle-step of "
-              "arithmetic (the fit is rough where the parallel kernels switch on, at "
-              f"{PARALLEL_MIN_N} particles).",
+              f"A straight-line fit {over} gives a fixed overhead of "
+              f"{sc['overhead_per_step_s'] * 1e6:.0f} µs per step and "
+              f"{sc['time_per_particle_step_s'] * 1e9:.0f} ns per particle-step of arithmetic.",
               ""]
     return lines
 
@@ -430,7 +437,8 @@ def _record_speed(res, folder):
     if sod:
         limit, got = t["sod_lab_40_steps_s"], sod["library_s"]
         fit = res.get("scaling")
-        overhead = (f"; fixed overhead per step (fit over particle numbers): "
+        below = f" below {fit['fit_below_particles']}" if fit and fit.get("fit_below_particles") else ""
+        overhead = (f"; fixed overhead per step (fit over particle numbers{below}): "
                     f"{fit['overhead_per_step_s'] * 1e6:.0f} us" if fit else "")
         lines.append(f"- Target: `sod-lab`'s {sod['steps']} steps in-process <= {limit * 1e3:.0f} ms: "
                      f"{got * 1e3:.1f} ms, {_met(got <= limit)}{overhead}.")
