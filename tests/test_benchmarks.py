@@ -203,3 +203,27 @@ def test_planet_step_benchmark_table_and_refusals(tmp_path):
     with planet_step._Busy(True) as busy:            # the busy process runs, and is stopped after
         assert busy.proc.is_alive()
     assert not busy.proc.is_alive()
+
+
+def test_time_bins_benchmark_on_a_short_collision(tmp_path, monkeypatch):
+    """The time-bin benchmark's numbers on a short collision, its table, and its refusals."""
+    if str(ROOT) not in sys.path:
+        sys.path.insert(0, str(ROOT))
+    from benchmarks import time_bins
+    from sphcourse import scenes
+
+    real = scenes.make_scene
+    monkeypatch.setattr(scenes, "make_scene", lambda name: real(name, t_end=0.3))    # 0.3 contact times
+    res = time_bins.measure("planet-collision", 5)
+    rows = res["rows"]
+    assert len(rows) >= 3 and rows[0]["t"] == 0.0
+    for r in rows:                    # the limiter only shortens steps: more evaluations, never fewer
+        assert 0 < r["fraction_raw"] <= r["fraction_limited"] <= 1.0 and r["dt_median_over_min"] >= 1.0
+    assert 0 < res["over_the_run"]["fraction_raw"] <= res["over_the_run"]["fraction_limited"] <= 1.0
+    text = time_bins.markdown(res)
+    assert "`planet-collision` (2070 particles" in text and "with the limiter (factor 4)" in text
+    with pytest.raises(SystemExit, match="fixed time step"):
+        time_bins.measure("sod-lab", 5)
+    with pytest.raises(SystemExit):
+        time_bins.main(["--every", "0", "--out", str(tmp_path)])
+    assert not list(tmp_path.glob("time_bins*"))
