@@ -17,7 +17,7 @@ if TYPE_CHECKING:
 
     from sphcourse.solver.kernels import Kernel
 
-__all__ = ["pair_geometry", "density", "eos", "accelerations"]
+__all__ = ["pair_geometry", "density", "eos", "accelerations", "conductivity"]
 
 
 def pair_geometry(x: ArrayLike, h: ArrayLike, kernel: str | Kernel = "cubic"
@@ -86,3 +86,27 @@ def accelerations(x: ArrayLike, v: ArrayLike, m: ArrayLike, h: ArrayLike, rho: n
     dvdt = -np.einsum("j,ij,ijc->ic", m, term, gradW)
     dedt = 0.5 * np.einsum("j,ij,ijc,ijc->i", m, term, vij, gradW)
     return dvdt, dedt
+
+
+def conductivity(x: ArrayLike, m: ArrayLike, h: ArrayLike, rho: np.ndarray, p: np.ndarray, e: np.ndarray,
+                 kernel: str | Kernel = "cubic", alpha_u: float = 1.0) -> np.ndarray:
+    r"""de/dt of Price's (2008) artificial conductivity over all pairs.
+
+    The twin of :func:`~sphcourse.solver.effects.conductivity.artificial_conductivity`:
+    :math:`\sum_j m_j \alpha_u v^u_{\mathrm{sig},ij} (e_i - e_j) / \bar\rho_{ij}\,
+    \partial W_{ij} / \partial r`, with
+    :math:`v^u_{\mathrm{sig},ij} = \sqrt{|p_i - p_j| / \bar\rho_{ij}}`.
+    """
+    kern = get_kernel(kernel)
+    x = np.asarray(x, dtype=np.float64)
+    if x.ndim == 1:
+        x = x[:, None]
+    n = x.shape[0]
+    m = np.broadcast_to(np.asarray(m, dtype=np.float64), (n,))
+    _, r, hij, _, _ = pair_geometry(x, h, kern)
+    dwdr = kern.dWdr_numpy(r, hij, x.shape[1])                   # x_hat . grad_i W_ij
+    rhobar = 0.5 * (rho[:, None] + rho[None, :])                 # Eqn. 5
+    vsig = np.sqrt(np.abs(p[:, None] - p[None, :]) / rhobar)
+    term = m[None, :] * alpha_u * vsig * (e[:, None] - e[None, :]) / rhobar * dwdr
+    term[r == 0] = 0.0
+    return term.sum(axis=1)

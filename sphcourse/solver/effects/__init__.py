@@ -25,6 +25,7 @@ EFFECTS = {
     "self_gravity": "sphcourse.solver.effects.gravity:SelfGravity",
     "damping": "sphcourse.solver.effects.damping:Damping",
     "fixed_walls": "sphcourse.solver.effects.boundary:FixedWalls",
+    "artificial_conductivity": "sphcourse.solver.effects.conductivity:ArtificialConductivity",
 }
 
 
