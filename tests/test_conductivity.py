@@ -90,3 +90,19 @@ def test_the_conductivity_smooths_the_pressure_blip_at_the_sod_contact():
     assert without > 0.04 and with_it < 0.02
     assert abs(res.energy_drift()) < 1e-4
     assert "artificial_conductivity" in res.timings
+
+
+def test_the_tube_scenes_take_the_conductivity_as_a_setting():
+    """``--set conductivity=ALPHA_U`` on a tube: the effect after the viscosity (the pressure and the
+    viscosity still share one pair loop); 0, the default, leaves the manual's scheme."""
+    from sphcourse.scenes import make_scene
+    from sphcourse.solver.engine import SceneError
+
+    plain = [e.name for e in make_scene("sod-lab").effects]
+    assert "artificial_conductivity" not in plain
+    scene = make_scene("sod-lab", conductivity=0.5)
+    names = [e.name for e in scene.effects]
+    assert names == plain + ["artificial_conductivity"] and scene.effects[-1].alpha_u == 0.5
+    assert scene.plan().fused.keys() == {names.index("pressure_force")}
+    with pytest.raises(SceneError, match="conductivity must be a number >= 0"):
+        make_scene("sod", conductivity=-1.0)

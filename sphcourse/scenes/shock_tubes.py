@@ -8,7 +8,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from sphcourse.exact.riemann import exact_solution
-from sphcourse.scenes._params import _did_you_mean, _number
+from sphcourse.scenes._params import _did_you_mean, _in_units, _number
 from sphcourse.solver.engine import Particles, Scene, SceneError, Snapshots, TimeControl
 from sphcourse.solver.kernels import get_kernel
 from sphcourse.solver.resources import check_memory
@@ -30,12 +30,15 @@ def _state3(side: str, state: object) -> tuple[float, float, float]:
 
 
 def shock_tube_effects(gamma: float, sound_speed: str = "manual", viscosity: dict | None = None,
-                       adaptive_h: dict | None = None, walls: dict | None = None) -> list[tuple[str, dict]]:
+                       adaptive_h: dict | None = None, walls: dict | None = None,
+                       conductivity: dict | None = None) -> list[tuple[str, dict]]:
     """The effect list of a 1-D shock tube, in the order the engine runs them.
 
     Density by summation, (optionally) the adaptive smoothing length, the ideal-gas
-    EOS, the pressure force, (optionally) Monaghan viscosity and (optionally, last) the
-    wall particles' boundary effect.
+    EOS, the pressure force, (optionally) Monaghan viscosity, (optionally) the artificial
+    conductivity and (optionally, last) the wall particles' boundary effect. (The
+    conductivity comes after the viscosity so that the pressure force and the viscosity
+    stay neighbours, which the engine runs in one pair loop.)
 
     Parameters
     ----------
@@ -50,6 +53,8 @@ def shock_tube_effects(gamma: float, sound_speed: str = "manual", viscosity: dic
     walls : dict, optional
         Parameters of ``fixed_walls`` (``first``, ``last``: the numbers of wall particles at
         the start and the end of the particle list); None: free ends.
+    conductivity : dict, optional
+        Parameters of ``artificial_conductivity`` (``alpha_u``); None: none (the manual's scheme).
 
     Returns
     -------
@@ -62,6 +67,8 @@ def shock_tube_effects(gamma: float, sound_speed: str = "manual", viscosity: dic
     effects += [("ideal_gas", {"gamma": gamma, "sound_speed": sound_speed}), ("pressure_force", {})]
     if viscosity is not None:
         effects.append(("monaghan_viscosity", viscosity))
+    if conductivity is not None:
+        effects.append(("artificial_conductivity", conductivity))
     if walls is not None:                    # last: it zeroes what the effects before it added
         effects.append(("fixed_walls", walls))
     return effects
@@ -198,7 +205,7 @@ def shock_tube(left: Sequence[float], right: Sequence[float], n_left: int = 320,
                kernel: str = "cubic", integrator: str = "leapfrog", neighbours: str = "cell",
                dt: float = 0.005, n_steps: int = 40, t_end: float | None = None, cfl: float | None = None,
                name: str = "shock-tube", description: str = "", snapshot_every: int = 0,
-               variable_h: bool = False, boundary: str = "free") -> Scene:
+               variable_h: bool = False, boundary: str = "free", conductivity: float = 0.0) -> Scene:
     """A 1-D shock tube of equal-mass particles, the membrane at x = 0.
 
     The left state ``(rho, u, p)`` fills ``x_min <= x < 0`` with ``n_left`` particles
@@ -223,9 +230,14 @@ def shock_tube(left: Sequence[float], right: Sequence[float], n_left: int = 320,
     ``n_wall_right``) and records what :func:`sphcourse.course.analysis.valid_window`
     needs: the gas's extent ``x_min``, ``x_max``, the end states' sound speeds
     ``c_left``, ``c_right``, their smoothing lengths and the ``boundary``.
+
+    ``conductivity = alpha_u > 0`` adds Price's (2008) artificial conductivity of the
+    internal energy (``artificial_conductivity``), which smooths the pressure blip at the
+    contact; 0, the default, is the manual's scheme.
     """
     l_state, r_state, x_min, x_max, eta, gamma = _check_tube(left, right, x_min, x_max, eta, gamma,
                                                              n_left, viscosity, variable_h, boundary)
+    conductivity = _in_units("conductivity", conductivity, strict=False)
     dx_l = -x_min / n_left
     m = l_state[0] * dx_l
     dx_r = m / r_state[0]
@@ -251,7 +263,8 @@ def shock_tube(left: Sequence[float], right: Sequence[float], n_left: int = 320,
         gamma, sound_speed,
         viscosity={"alpha": alpha, "beta": beta, "eps": eps} if viscosity else None,
         adaptive_h={"eta": eta, "h_max": h_reach} if variable_h else None,
-        walls={"first": n_walls[0], "last": n_walls[1]} if boundary == "fixed" else None)
+        walls={"first": n_walls[0], "last": n_walls[1]} if boundary == "fixed" else None,
+        conductivity={"alpha_u": conductivity} if conductivity > 0 else None)
 
     def exact(xq, t):
         return exact_solution(xq, t, left=l_state, right=r_state, gamma=gamma, x0=0.0)
@@ -285,7 +298,7 @@ _VISCOSITY_DEFAULTS = {"alpha": 1.0, "beta": 1.0, "eps": 0.1}
 #: the numerical settings every shock-tube scene has
 _NUMERICS_DEFAULTS = {"sound_speed": "manual", "kernel": "cubic", "integrator": "leapfrog",
                       "neighbours": "cell", "dt": 0.005, "n_steps": 40, "t_end": None, "cfl": None,
-                      "snapshot_every": 0, "variable_h": False, "boundary": "free"}
+                      "snapshot_every": 0, "variable_h": False, "boundary": "free", "conductivity": 0.0}
 
 #: settings of ``sod-lab`` and their defaults
 SOD_LAB_DEFAULTS = {"n_left": 320, "gamma": 1.4, "eta": 2.0, **_VISCOSITY_DEFAULTS, **_NUMERICS_DEFAULTS}
