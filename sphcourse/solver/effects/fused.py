@@ -19,6 +19,7 @@ from numba import literally
 from sphcourse.solver._jit import PARALLEL_MIN_N, jit, pick, prange, serial_and_parallel
 from sphcourse.solver.effects.base import Context, Effect
 from sphcourse.solver.effects.pressure import ENERGY_FORMS
+from sphcourse.solver.effects.viscosity import _pi_ij
 from sphcourse.solver.kernels import Kernel, _dshape, _for_kernel, _lane_dot, _lane_sum, _pow_dim, compiled_id
 from sphcourse.solver.neighbours import Neighbours, chunk_rows
 
@@ -46,10 +47,8 @@ def _fused_terms(kernel_id, args):
         inv_h = 1.0 / hij
         F = sigma * (_pow_dim(inv_h, d) * inv_h) * _dshape(kernel_id, d, r * inv_h) / r
         near = (vdx[k] < 0.0) & (r2[k] > 0.0)
-        phi = hij * vdx[k] / (r2[k] + eps2 * hij * hij)             # Eqn. 4, varphi = eps h_ij
-        cbar = 0.5 * (ci + cj[k])                                   # Eqn. 6
-        rhobar = 0.5 * (rhoi + rhoj[k])                             # Eqn. 5
-        gv = mj[k] * ((-alpha * cbar * phi + beta * phi * phi) / rhobar) if near else 0.0   # Eqn. 3
+        Pi, phi = _pi_ij(hij, vdx[k], r2[k], eps2, ci, cj[k], rhoi, rhoj[k], alpha, beta)
+        gv = mj[k] * Pi if near else 0.0
         inside = r2[k] > 0.0
         mj[k] = -phi if near and F != 0.0 else 0.0                  # F = 0: outside the support
         vdx[k] = 0.5 * ((wp[k] + gv) * F) * vdx[k] if inside else 0.0
@@ -87,10 +86,8 @@ def _fused_row_1d(i, x, v, m, h, rho, c, prho2, idx, k0, k1, kernel_id, sigma, a
         gv = 0.0
         if vdx < 0.0 and r > 0.0:
             hij = 0.5 * (hi + hj)
-            phi = hij * vdx / (e0 * e0 + eps2 * hij * hij)          # Eqn. 4
-            cbar = 0.5 * (ci + c[j])                                # Eqn. 6
-            rhobar = 0.5 * (rhoi + rho[j])                          # Eqn. 5
-            gv = m[j] * ((-alpha * cbar * phi + beta * phi * phi) / rhobar)   # Eqn. 3
+            Pi, phi = _pi_ij(hij, vdx, e0 * e0, eps2, ci, c[j], rhoi, rho[j], alpha, beta)
+            gv = m[j] * Pi
             if F != 0.0:
                 top = max(top, -phi)
         g = (gp + gv) * F if r > 0.0 else 0.0
@@ -247,10 +244,7 @@ def _pv_pairs_1d(x, v, m, h, rho, p, c, off, idx, kernel_id, sigma, alpha, beta,
             visc = 0.0
             if vdx < 0.0 and r > 0.0:
                 hij = 0.5 * (hi + hj)
-                phi = hij * vdx / (e0 * e0 + eps2 * hij * hij)          # Eqn. 4
-                cbar = 0.5 * (ci + c[j])                                # Eqn. 6
-                rhobar = 0.5 * (rhoi + rho[j])                          # Eqn. 5
-                visc = (-alpha * cbar * phi + beta * phi * phi) / rhobar  # Eqn. 3
+                visc, phi = _pi_ij(hij, vdx, e0 * e0, eps2, ci, c[j], rhoi, rho[j], alpha, beta)
                 if F != 0.0:
                     top = max(top, -phi)
                     mu_max[j] = max(mu_max[j], -phi)

@@ -13,6 +13,19 @@ from sphcourse.solver.neighbours import Neighbours, chunk_rows
 CHUNK = 256
 
 
+@jit(inline="always")
+def _pi_ij(hij, vdx, r2, eps2, ci, cj, rhoi, rhoj, alpha, beta):
+    """Monaghan's Pi_ij of an approaching pair (Eqn. 3) and its phi_ij (Eqn. 4, varphi = eps h_ij).
+
+    With the pair averages of Eqns. 5 and 6; ``vdx`` = v_ij . x_ij, ``r2`` = |x_ij|^2. The
+    one place these equations are written: every viscosity loop (and the fused one) calls it.
+    """
+    phi = hij * vdx / (r2 + eps2 * hij * hij)                   # Eqn. 4
+    cbar = 0.5 * (ci + cj)                                      # Eqn. 6
+    rhobar = 0.5 * (rhoi + rhoj)                                # Eqn. 5
+    return (-alpha * cbar * phi + beta * phi * phi) / rhobar, phi   # Eqn. 3
+
+
 @jit
 def _viscosity_terms(kernel_id, args):
     """The viscosity terms (Eqns. 3-7) of the approaching pairs k < na.
@@ -30,10 +43,7 @@ def _viscosity_terms(kernel_id, args):
         r = np.sqrt(r2[k])
         hij = 0.5 * (hi + hj[k])                                    # Eqn. 7
         inv_h = 1.0 / hij
-        phi = hij * vdx[k] / (r2[k] + eps2 * hij * hij)             # Eqn. 4, varphi = eps h_ij
-        cbar = 0.5 * (ci + cj[k])                                   # Eqn. 6
-        rhobar = 0.5 * (rhoi + rhoj[k])                             # Eqn. 5
-        Pi = (-alpha * cbar * phi + beta * phi * phi) / rhobar       # Eqn. 3
+        Pi, phi = _pi_ij(hij, vdx[k], r2[k], eps2, ci, cj[k], rhoi, rhoj[k], alpha, beta)
         F = sigma * (_pow_dim(inv_h, d) * inv_h) * _dshape(kernel_id, d, r * inv_h) / r
         g = mj[k] * Pi * F
         mu[k] = -phi if F != 0.0 else 0.0            # F = 0: outside the support (a skin)
@@ -123,10 +133,7 @@ def _viscosity_row_1d(i, x, v, m, h, rho, c, idx, k0, k1, kernel_id, sigma, alph
             hj = h[j]
             hij = 0.5 * (hi + hj)                                   # Eqn. 7
             inv_h = inv_hi if hj == hi else 1.0 / hij               # (the same number)
-            phi = hij * vdx / (e0 * e0 + eps2 * hij * hij)          # Eqn. 4, varphi = eps h_ij
-            cbar = 0.5 * (ci + c[j])                                # Eqn. 6
-            rhobar = 0.5 * (rhoi + rho[j])                          # Eqn. 5
-            Pi = (-alpha * cbar * phi + beta * phi * phi) / rhobar  # Eqn. 3
+            Pi, phi = _pi_ij(hij, vdx, e0 * e0, eps2, ci, c[j], rhoi, rho[j], alpha, beta)
             F = sigma * (inv_h * inv_h) * _dshape(kernel_id, 1, r * inv_h) / r
             g = m[j] * Pi * F
             if F != 0.0:                    # F = 0: outside the support (a skin)
