@@ -717,19 +717,6 @@ _all_good_serial, _all_good_parallel = serial_and_parallel(_all_good)
 
 
 @jit
-def _first_bad(arrays, floors):
-    """The index of the first of ``arrays`` (1-D float64) failing :func:`_all_good`, or -1.
-
-    ``floors[q]`` is the floor of ``arrays[q]``: every field of a small run checked in one
-    compiled call.
-    """
-    for q in range(len(arrays)):
-        if not _all_good_serial(arrays[q], floors[q]):
-            return q
-    return -1
-
-
-@jit
 def _any_outside(x, lower, upper):
     """Whether a position x[i, k] is below lower[k] or above upper[k] (NaN is neither)."""
     n, d = x.shape
