@@ -32,9 +32,11 @@ from sphcourse.solver.errors import (
     SimulationUnstable,
     did_you_mean,
 )
+from sphcourse.solver.hierarchy import HierarchyStats, StepBelowTick, system_step
 from sphcourse.solver.integrators import INTEGRATORS, get_integrator
 from sphcourse.solver.kernels import KERNELS, get_kernel
-from sphcourse.solver.neighbours import SEARCHES, as_positions, neighbour_lists
+from sphcourse.solver.neighbours import SEARCHES, as_positions, neighbour_lists, restricted
+from sphcourse.solver.timebins import particle_time_steps
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
@@ -155,6 +157,16 @@ class TimeControl:
       Courant limit min h/v_sig of the initial state is refused before the first step
       (:class:`SceneError`, printing the limit). The course's fixed steps are at most
       0.87 of it; ``hard_cases.clean_stop(factor)`` runs factors up to 10.
+
+    **Individual time steps** (``individual_steps=True``, adaptive steps with the leapfrog
+    only): each particle takes its own step, a power of two times the finest, within its
+    own limits (the three above, per particle), with the neighbour limiter
+    ``level_gap`` (a particle's step at most 2**level_gap times a neighbour's; None: no
+    limiter) and at most ``max_level`` levels above the finest; only the particles whose
+    step ends get new forces (:mod:`sphcourse.solver.hierarchy`). A run's "step" is then
+    a *system step*, at whose end every particle is synchronised: the history, the
+    snapshots, the checkpoints, the state checks and the stability bounds see only those.
+    Global steps stay the default (and the manual's scheme).
     """
 
     dt: float | None = None
@@ -173,6 +185,12 @@ class TimeControl:
     max_energy_total: float | None = MAX_ENERGY_TOTAL
     max_extent: float | None = MAX_EXTENT
     max_dt_over_cfl: float | None = MAX_DT_OVER_CFL
+    #: individual (hierarchical, power-of-two) time steps instead of one global step
+    individual_steps: bool = False
+    #: the neighbour limiter of the individual steps (Saitoh & Makino 2009): levels apart at most
+    level_gap: int | None = 2
+    #: the most levels of the individual steps above the finest at a system step's start
+    max_level: int = 8
 
     def __post_init__(self):
         def positive(name, val, kind=float):
@@ -199,6 +217,7 @@ class TimeControl:
                 isinstance(self.stop_after, (int, float, np.integer, np.floating))
                 and math.isfinite(self.stop_after) and self.stop_after >= 0):
             raise SceneError(f"time control: stop_after must be a number >= 0, got {self.stop_after!r}")
+        self._check_individual()
         if self.cfl is not None:
             if self.dt is not None:
                 raise SceneError("time control: give either a fixed dt or a cfl number, not both")
@@ -209,6 +228,18 @@ class TimeControl:
                 raise SceneError("time control: give a fixed dt (with n_steps or t_end) or a cfl number")
             if (self.n_steps is None) == (self.t_end is None):
                 raise SceneError("time control: with a fixed dt give exactly one of n_steps and t_end")
+
+    def _check_individual(self):
+        if not isinstance(self.individual_steps, bool):
+            raise SceneError("time control: individual_steps must be True or False, "
+                             f"got {self.individual_steps!r}")
+        gap, top = self.level_gap, self.max_level
+        if gap is not None and (isinstance(gap, bool) or not isinstance(gap, (int, np.integer)) or gap < 0):
+            raise SceneError(f"time control: level_gap must be an integer >= 0 or None, got {gap!r}")
+        if isinstance(top, bool) or not isinstance(top, (int, np.integer)) or not 0 <= top <= 30:
+            raise SceneError(f"time control: max_level must be an integer in [0, 30], got {top!r}")
+        if self.individual_steps and self.cfl is None:
+            raise SceneError("time control: individual_steps need an adaptive step (give cfl and t_end)")
 
     @property
     def adaptive(self) -> bool:
@@ -223,6 +254,8 @@ class TimeControl:
         given = {k: getattr(self, k) for k in ("dt", "n_steps", "t_end", "cfl", "dt_max",
                                                  "stop_kinetic_fraction", "stop_after")
                  if getattr(self, k) is not None and getattr(self, k) != 0.0}
+        if self.individual_steps:
+            given.update(individual_steps=True, level_gap=self.level_gap, max_level=self.max_level)
         return {**given, **{k: getattr(self, k) for k, default in _BOUNDS.items()
                             if getattr(self, k) != default}}
 
@@ -261,6 +294,9 @@ class Plan:
     #: effect index k -> the fused compute that runs effects k and k + 1 in one pair loop
     #: (:data:`sphcourse.solver.effects.FUSIONS`)
     fused: dict = field(default_factory=dict)
+    #: whether every effect that uses the lists can work on the active rows alone (then an
+    #: effect that writes h may solve and search only those, with individual time steps)
+    partial_lists: bool = False
 
     def parts(self, effects) -> list:
         """The names the run's timings use for the effects: one name per fused pair, "a+b"."""
@@ -325,6 +361,9 @@ class Scene:
             get_integrator(integrator)
         except ValueError as exc:
             raise SceneError(f"{exc}{did_you_mean(integrator, INTEGRATORS)}") from None
+        if time.individual_steps and integrator != "leapfrog":
+            raise SceneError(f"individual time steps are a kick-drift-kick leapfrog; integrator "
+                             f"{integrator!r} takes global steps only")
         try:
             self.kernel = get_kernel(kernel)
         except ValueError as exc:
@@ -433,7 +472,8 @@ class Scene:
                     k += 1
         return Plan(fields=fields, derivative_fields=derivs, evolve_e=evolve_e,
                     uses_neighbours=uses, search_radius_factor=self.kernel.support,
-                    first_list_at=first, rebuild_before=tuple(rebuild), fused=fused)
+                    first_list_at=first, rebuild_before=tuple(rebuild), fused=fused,
+                    partial_lists=all(e.partial for e in self.effects if e.uses_neighbours))
 
     def describe(self) -> dict:
         """The scene as a plain dict: for run summaries, and to tell checkpoints of other scenes."""
@@ -477,6 +517,9 @@ class RunResult:
     fused_pair_loops: list = field(default_factory=list)
     #: why the run ended early (stop rule), or None if it ran to its end
     stopped_by: str | None = None
+    #: with individual time steps: system steps, evaluations, particles updated, the mean
+    #: fraction updated per evaluation, the particles woken by the limiter, the levels used
+    individual_steps: dict = field(default_factory=dict)
 
     def energy_drift(self) -> float:
         """Relative change of the total energy over the run (absolute if it started at 0)."""
@@ -512,6 +555,7 @@ class RunResult:
             "neighbour_lists_used": self.neighbour_builds[1],
             "neighbour_lists_derived": self.neighbour_lists_derived,
             **({"fused_pair_loops": self.fused_pair_loops} if self.fused_pair_loops else {}),
+            **({"individual_steps": self.individual_steps} if self.individual_steps else {}),
             "fields_allocated": self.allocated,
             "wall_time_s": self.wall_time,
             "wall_time_per_part_s": self.timings,
@@ -1102,6 +1146,8 @@ class _Run:
     #: the state's fields as slices of one array, and the copy of the last good state
     block: _FieldBlock | None = None
     good_block: _FieldBlock | None = None
+    #: what the individual time steps did (None with global steps)
+    bins: HierarchyStats | None = None
 
     def neighbours(self, h_from=None):
         """Current neighbour lists: rebuilt unless the skin still covers every needed pair.
@@ -1132,15 +1178,24 @@ class _Run:
         lists.builds += 1
         return lists.nbrs
 
-    def evaluate(self):
-        """Zero the derivatives and run every effect in order (the integrators call this)."""
+    def evaluate(self, active=None):
+        """Zero the derivatives and run every effect in order (the integrators call this).
+
+        ``active`` (sorted rows, or None for all) is the individual time steps' set of
+        particles whose step ends: the effects marked ``partial`` are then given it (in
+        ``ctx.active``, and lists restricted to those rows), and every other row of the
+        derivatives keeps its value from before.
+        """
         t_eval = time.perf_counter()
         plan, state, timings = self.plan, self.state, self.timings
+        kept = self._keep_rows(active) if active is not None else None
         for f in plan.derivative_fields:
             state[f][...] = 0.0
         nbrs = None
         h_from = None                   # the effect that last wrote h
         effects = self.scene.effects
+        part_ctx, part_lists = (self.ctx, None) if active is None else (
+            Context(kernel=self.ctx.kernel, dim=self.ctx.dim, active=active), {})
         k = 0
         while k < len(effects):
             eff = effects[k]
@@ -1148,19 +1203,44 @@ class _Run:
                 t0 = time.perf_counter()
                 nbrs = self.neighbours(h_from)
                 timings["neighbour_search"] += time.perf_counter() - t0
-            t0 = time.perf_counter()
             fused = plan.fused.get(k)
+            partial = part_lists is not None and eff.partial and (
+                fused is None or effects[k + 1].partial) and ("h" not in eff.provides or plan.partial_lists)
+            ctx, lists = (part_ctx, self._restricted(nbrs, active, part_lists)) if partial \
+                else (self.ctx, nbrs)
+            t0 = time.perf_counter()
             if fused is None:
-                eff.compute(state, nbrs, self.ctx)
+                eff.compute(state, lists, ctx)
                 timings[eff.name] += time.perf_counter() - t0
                 if "h" in eff.provides:
                     h_from = eff
                 k += 1
             else:                       # effects k and k + 1 in one pair loop (neither writes h)
-                fused(eff, effects[k + 1], state, nbrs, self.ctx)
+                fused(eff, effects[k + 1], state, lists, ctx)
                 timings[f"{eff.name}+{effects[k + 1].name}"] += time.perf_counter() - t0
                 k += 2
+        if kept is not None:
+            inactive, old = kept
+            for f, val in old.items():
+                np.copyto(state[f], val, where=inactive if val.ndim == 1 else inactive[:, None])
         self.evaluating += time.perf_counter() - t_eval
+
+    def _keep_rows(self, active):
+        """(mask of the inactive rows, copies of the derivatives, whose inactive rows are kept)."""
+        inactive = np.ones(self.state["x"].shape[0], np.bool_)
+        inactive[active] = False
+        return inactive, {f: self.state[f].copy() for f in self.plan.derivative_fields}
+
+    def _restricted(self, nbrs, active, cache):
+        """The lists ``nbrs`` restricted to the rows ``active`` (once per evaluation and lists)."""
+        if nbrs is None:
+            return None
+        key = id(nbrs)
+        if key not in cache:
+            t0 = time.perf_counter()
+            cache[key] = restricted(nbrs, active)
+            self.timings["neighbour_search"] += time.perf_counter() - t0
+        return cache[key]
 
     def record(self):
         """Append the conserved totals of the current state to the history."""
@@ -1302,11 +1382,43 @@ def _next_dt(r):
     return dt
 
 
+def _particle_dt(state, scene):
+    """Every particle's own step limit: the adaptive step's three limits per particle, and dt_max."""
+    tc = scene.time
+    vsig = _signal_speed(state, scene) if "c" in state else None
+    dt = particle_time_steps(tc.cfl, state["h"], state["dvdt"], vsig, state.get("e"), state.get("dedt"))
+    return np.minimum(dt, tc.dt_max) if tc.dt_max is not None else dt
+
+
+def _system_step(r):
+    """The step function of the individual time steps: one system step (it returns its length)."""
+    tc = r.scene.time
+
+    def lists():
+        if r.lists.nbrs is None and r.plan.uses_neighbours:      # (a run resumed from a checkpoint)
+            r.lists.nbrs = neighbour_lists(r.state["x"], r.state["h"], r.plan.search_radius_factor,
+                                           r.scene.neighbours)
+        return r.lists.nbrs
+
+    def step(state, dt, evaluate, evolve_e):
+        try:
+            return system_step(state, evolve_e, r.evaluate, lambda: _particle_dt(state, r.scene),
+                               lists, dt, tc.t_end - r.t, tc.max_level, tc.level_gap, r.bins)
+        except StepBelowTick as exc:
+            raise _collapsed(state, r.scene, r.step + 1, r.t, exc.tick) from None
+    return step
+
+
 def _advance(r, step_fn, dt, check):
-    """One integrator step of ``dt``: the new state, checked, and its totals recorded."""
+    """One integrator step of ``dt``: the new state, checked, and its totals recorded.
+
+    A step function that returns a number took a step of that length instead (the system
+    step of the individual time steps).
+    """
     last_good = r.keep_last_good() if check else None   # the state before the step
     t0 = time.perf_counter()
-    step_fn(r.state, dt, r.evaluate, r.plan.evolve_e)
+    taken = step_fn(r.state, dt, r.evaluate, r.plan.evolve_e)
+    dt = dt if taken is None else taken
     r.timings["integrator"] += time.perf_counter() - t0
     r.step += 1
     tc = r.scene.time
@@ -1333,6 +1445,9 @@ def _stop_rule(r):
 def _step_loop(r, check, progress, checkpoints):
     """Step until the time control (or its stop rule) ends the run."""
     step_fn = get_integrator(r.scene.integrator)
+    if r.scene.time.individual_steps:
+        r.bins = HierarchyStats()
+        step_fn = _system_step(r)
     keep = r.scene.outputs
     while (dt := _next_dt(r)) is not None:
         _advance(r, step_fn, dt, check)
@@ -1361,7 +1476,8 @@ def _finish(r, wall0):
                      dt_limited_by=r.limiter if r.scene.time.adaptive else {},
                      neighbour_builds=(r.lists.builds, r.lists.uses),
                      neighbour_lists_derived=r.lists.derived, stopped_by=r.stopped_by,
-                     fused_pair_loops=[n for n in plan.parts(r.scene.effects) if "+" in n])
+                     fused_pair_loops=[n for n in plan.parts(r.scene.effects) if "+" in n],
+                     individual_steps=r.bins.summary(r.scene.particles.n, r.step) if r.bins else {})
 
 
 def run(scene: Scene, check: bool = True, progress: Callable[[int, float], object] | None = None,

@@ -405,18 +405,20 @@ def _particle_plan(xi, yi, zi, h4i, box, n, near_s, near_e, nn, far_s, far_e, cl
 
 
 @jit(fastmath=_SUMS)
-def _brute_block(R, xs, ys, zs, ms, ihs, box, order, want_phi, acc, phi, work):
+def _brute_block(R, xs, ys, zs, ms, ihs, box, order, want_phi, acc, phi, work, wanted):
     """Acceleration and potential of the particles of block R (see the comment above).
 
     ``work`` is scratch space, 8 rows of one slot per block. A function of its own, called by
     the serial and the parallel loop: the same compiled code, so both give bitwise the same
-    numbers.
+    numbers. Only the particles s with ``wanted[s]`` (in Morton order) are summed.
     """
     n = xs.size
     size = _BRUTE_BLOCK                 # a constant of the compiled code
     runs_s, runs_e, near_s, near_e, far_s, far_e, close_s, close_e = work
     nr, nn = _block_plan(R, box, n, runs_s, runs_e, near_s, near_e)
     for s in range(R * size, min(n, (R + 1) * size)):
+        if not wanted[s]:
+            continue
         xi = xs[s]
         yi = ys[s]
         zi = zs[s]
@@ -453,24 +455,36 @@ def _brute_block(R, xs, ys, zs, ms, ihs, box, order, want_phi, acc, phi, work):
             phi[i] = fp + ph
 
 
-def _brute(xs, ys, zs, ms, ihs, box, order, want_phi, acc, phi):
-    """Direct sum over all pairs, parallel over the blocks of particles (in Morton order)."""
+def _brute(xs, ys, zs, ms, ihs, box, order, want_phi, acc, phi, blocks, wanted):
+    """Direct sum over all pairs, parallel over the ``blocks`` of particles (in Morton order)."""
     nb = box.shape[0]
-    for R in prange(nb):
+    for q in prange(blocks.size):
         work = np.empty((8, nb), np.int64)
-        _brute_block(R, xs, ys, zs, ms, ihs, box, order, want_phi, acc, phi, work)
+        _brute_block(blocks[q], xs, ys, zs, ms, ihs, box, order, want_phi, acc, phi, work, wanted)
 
 
 _brute_serial, _brute_parallel = serial_and_parallel(_brute, fastmath=_SUMS)
 
 
-def _brute_sum(px, py, pz, m, h, want_phi, acc, phi, parallel):
-    """The brute-force sum of particles in any order: sorted, summed, written back in their order."""
+def _brute_sum(px, py, pz, m, h, want_phi, acc, phi, parallel, targets=None):
+    """The brute-force sum of particles in any order: sorted, summed, written back in their order.
+
+    With ``targets`` (a boolean mask) only those particles' sums are done; the others' rows
+    of ``acc`` and ``phi`` are left as they are.
+    """
     order = _morton_order(px, py, pz)
     xs, ys, zs, ms, hs = (np.ascontiguousarray(a[order]) for a in (px, py, pz, m, h))
     box = _block_boxes(xs, ys, zs, 4.0 * hs * hs, _BRUTE_BLOCK)
+    nb = box.shape[0]
+    if targets is None:
+        wanted, blocks = np.ones(px.size, np.bool_), np.arange(nb)
+    else:
+        wanted = np.ascontiguousarray(targets[order])
+        padded = np.zeros(nb * _BRUTE_BLOCK, np.bool_)
+        padded[:px.size] = wanted
+        blocks = np.flatnonzero(padded.reshape(nb, _BRUTE_BLOCK).any(axis=1))
     (_brute_parallel if parallel else _brute_serial)(xs, ys, zs, ms, 1.0 / hs, box, order, bool(want_phi),
-                                                     acc, phi)
+                                                     acc, phi, blocks, wanted)
 
 
 # --- Barnes–Hut tree -----------------------------------------------------------------
@@ -790,7 +804,7 @@ def _add_quadrupoles(xi, yi, zi, lst, ax, ay, az, ph):
 
 @jit
 def _walk_chunk(c, xs, ys, zs, ms, ihs, order, start, end, skip, node, groups, n_chunks,
-                quadrupole, want_phi, acc, phi):
+                quadrupole, want_phi, acc, phi, wanted):
     """Walk the groups c, c + n_chunks, ... and write acc/phi of their particles.
 
     ``node[k]`` holds: centre of mass (3), mass, max(side/theta, 2 h_max + b_max),
@@ -798,6 +812,8 @@ def _walk_chunk(c, xs, ys, zs, ms, ihs, order, start, end, skip, node, groups, n
     its group's accepted nodes, then the direct sum over the opened leaves, in
     that order; both are the vectorised loops of the brute-force sum (node lists
     and runs passed as array views), the leaves with the branch-free softened law.
+    Only the particles s with ``wanted[s]`` (tree order) are summed; ``groups`` holds
+    only groups with at least one of them.
     """
     nn = skip.size
     lst = np.empty((10, nn))            # accepted nodes: com, mass, quadrupole (one row each)
@@ -807,6 +823,8 @@ def _walk_chunk(c, xs, ys, zs, ms, ihs, order, start, end, skip, node, groups, n
         gk = groups[gi]
         nl, nr = _walk_group(gk, node, skip, start, end, quadrupole, lst, rs, re)
         for s in range(start[gk], end[gk]):
+            if not wanted[s]:
+                continue
             xi = xs[s]
             yi = ys[s]
             zi = zs[s]
@@ -829,7 +847,7 @@ def _walk_chunk(c, xs, ys, zs, ms, ihs, order, start, end, skip, node, groups, n
 
 
 def _walk(xs, ys, zs, ms, ihs, order, start, end, skip, node, groups, n_chunks,
-          quadrupole, want_phi, acc, phi):
+          quadrupole, want_phi, acc, phi, wanted):
     """Group walk in parallel over chunks of groups.
 
     Chunk c holds the groups c, c + n_chunks, ..., spread over the tree for balance.
@@ -838,7 +856,7 @@ def _walk(xs, ys, zs, ms, ihs, order, start, end, skip, node, groups, n_chunks,
     """
     for c in prange(n_chunks):
         _walk_chunk(c, xs, ys, zs, ms, ihs, order, start, end, skip, node, groups,
-                    n_chunks, quadrupole, want_phi, acc, phi)
+                    n_chunks, quadrupole, want_phi, acc, phi, wanted)
 
 
 _walk_serial, _walk_parallel = serial_and_parallel(_walk)
@@ -890,8 +908,23 @@ def _finish(acc3, phi, d, G, potential):
     return acc, (phi * G if potential else None)
 
 
+def _target_mask(targets, n):
+    """The boolean mask of the particles ``targets`` (indices) asks for, or None for all."""
+    if targets is None:
+        return None
+    rows = np.asarray(targets)
+    if rows.ndim != 1 or not np.issubdtype(rows.dtype, np.integer):
+        raise ValueError(f"targets must be a 1-D array of particle indices, got {targets!r}")
+    if rows.size and (rows.min() < 0 or rows.max() >= n):
+        raise ValueError(f"targets must be indices in [0, {n}), got values from {rows.min()} to {rows.max()}")
+    mask = np.zeros(n, np.bool_)
+    mask[rows] = True
+    return mask
+
+
 def brute_gravity(x: ArrayLike, m: ArrayLike, h: ArrayLike, G: float = G_SI, potential: bool = True,
-                  theta: float | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+                  theta: float | None = None, targets: ArrayLike | None = None
+                  ) -> tuple[np.ndarray, np.ndarray | None]:
     """Softened self-gravity by direct summation over all pairs (O(N^2)).
 
     Same arguments and result as :func:`gravity`; ``theta`` is accepted for a
@@ -901,14 +934,17 @@ def brute_gravity(x: ArrayLike, m: ArrayLike, h: ArrayLike, G: float = G_SI, pot
     n, d = x.shape
     acc = np.zeros((n, 3))
     phi = np.zeros(n)
+    mask = _target_mask(targets, n)
     if n:
-        _brute_sum(px, py, pz, m, h, potential, acc, phi, _use_parallel(n, n * n))
+        work = n * n if mask is None else n * int(mask.sum())
+        _brute_sum(px, py, pz, m, h, potential, acc, phi, _use_parallel(n, work), mask)
     return _finish(acc, phi, d, G, potential)
 
 
 def tree_gravity(x: ArrayLike, m: ArrayLike, h: ArrayLike, G: float = G_SI, potential: bool = True,
                  theta: float = 0.5, leaf_size: int = _LEAF_SIZE, group_size: int = _GROUP_SIZE,
-                 quadrupole: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+                 quadrupole: bool = False, targets: ArrayLike | None = None
+                 ) -> tuple[np.ndarray, np.ndarray | None]:
     r"""Softened self-gravity with a Barnes–Hut tree (O(N log N)).
 
     **Opening criterion.** A node of cube side :math:`s`, centre of mass
@@ -952,6 +988,8 @@ def tree_gravity(x: ArrayLike, m: ArrayLike, h: ArrayLike, G: float = G_SI, pote
         the monopole walk (theta 0.5 instead of 0.3), but near 5e-4 - 1e-3 the
         two cost the same (monopole at theta 0.5 ~ quadrupole at 0.65), so the
         default is the monopole.
+    targets : array_like of int, optional
+        As for :func:`gravity`: only the groups holding a target are walked.
 
     Returns
     -------
@@ -966,17 +1004,22 @@ def tree_gravity(x: ArrayLike, m: ArrayLike, h: ArrayLike, G: float = G_SI, pote
     phi = np.zeros(n)
     if n == 0:
         return _finish(acc, phi, d, G, potential)
+    mask = _target_mask(targets, n)
     order, start, end, side, skip = _build_tree(px, py, pz, leaf_size, _MAX_DEPTH)
     xs, ys, zs, ms, hs = px[order], py[order], pz[order], m[order], h[order]
     node = _node_table(xs, ys, zs, ms, hs, start, end, side, theta)
     groups = _groups(start, end, skip, group_size)
-    n_chunks = min(groups.size, 256)
+    wanted = np.ones(n, np.bool_) if mask is None else np.ascontiguousarray(mask[order])
+    if mask is not None:                # only the groups that hold a target
+        count = np.concatenate(([0], np.cumsum(wanted)))
+        groups = groups[count[end[groups]] > count[start[groups]]]
+    n_chunks = max(min(groups.size, 256), 1)
     # rough work estimate for the serial/parallel choice (measured: ~3000
     # interactions per particle at theta = 0.5, growing like 1/theta^2 or so)
-    work = n * min(n, 1000.0 / max(theta, 0.1) ** 2)
+    work = (n if mask is None else int(mask.sum())) * min(n, 1000.0 / max(theta, 0.1) ** 2)
     fn = _walk_parallel if _use_parallel(n, work) else _walk_serial
     fn(xs, ys, zs, ms, 1.0 / hs, order, start, end, skip, node, groups, n_chunks,
-       bool(quadrupole), bool(potential), acc, phi)
+       bool(quadrupole), bool(potential), acc, phi, wanted)
     return _finish(acc, phi, d, G, potential)
 
 
@@ -1008,7 +1051,8 @@ def _node_table(xs, ys, zs, ms, hs, start, end, side, theta):
 
 
 #: The interchangeable methods of :func:`gravity`; each is called as
-#: ``fn(x, m, h, G=G, potential=potential, theta=theta)``.
+#: ``fn(x, m, h, G=G, potential=potential, theta=theta)``, and with ``targets=`` (the
+#: particles whose sums are wanted) by the individual time steps.
 GRAVITY_METHODS = {
     "brute": brute_gravity,
     "tree": tree_gravity,
@@ -1016,7 +1060,8 @@ GRAVITY_METHODS = {
 
 
 def gravity(x: ArrayLike, m: ArrayLike, h: ArrayLike, G: float = G_SI, method: str = "brute",
-            theta: float = 0.5, potential: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+            theta: float = 0.5, potential: bool = True,
+            targets: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray | None]:
     r"""Softened gravitational acceleration and potential of every particle, Eqn. (12).
 
     Parameters
@@ -1037,6 +1082,10 @@ def gravity(x: ArrayLike, m: ArrayLike, h: ArrayLike, G: float = G_SI, method: s
         every method, used by ``"tree"`` only.
     potential : bool
         Also return the potential of each particle.
+    targets : array_like of int, optional
+        Compute only these particles' acceleration and potential (the field of *all*
+        particles at them); the other rows are 0. For the individual time steps, which
+        update only the particles whose step ends (:mod:`sphcourse.solver.hierarchy`).
 
     Returns
     -------
@@ -1056,7 +1105,9 @@ def gravity(x: ArrayLike, m: ArrayLike, h: ArrayLike, G: float = G_SI, method: s
             f"unknown gravity method {method!r}; known: {', '.join(sorted(GRAVITY_METHODS))}"
         ) from None
     theta = _check_theta(theta)
-    return fn(x, m, h, G=G, potential=potential, theta=theta)
+    if targets is None:
+        return fn(x, m, h, G=G, potential=potential, theta=theta)
+    return fn(x, m, h, G=G, potential=potential, theta=theta, targets=targets)
 
 
 def potential_energy(m: ArrayLike, phi: np.ndarray) -> float:

@@ -1066,6 +1066,33 @@ def _pairs_to_lists(n, pi, pj, x, h, support, gather):
     return offsets, idx
 
 
+@jit
+def _restrict(offsets, idx, mask):
+    n = offsets.size - 1
+    off = np.zeros(n + 1, np.int64)
+    for i in range(n):
+        off[i + 1] = off[i] + (offsets[i + 1] - offsets[i] if mask[i] else 0)
+    out = np.empty(off[n], idx.dtype)
+    for i in range(n):
+        if mask[i]:
+            out[off[i]:off[i + 1]] = idx[offsets[i]:offsets[i + 1]]
+    return off, out
+
+
+def restricted(nbrs: Neighbours, rows: np.ndarray) -> Neighbours:
+    """The lists of the particles ``rows`` only; every other particle's list is empty.
+
+    A loop over all particles that gathers from each one's list then computes the sums of
+    ``rows`` alone (the others get no pairs): how the individual time steps evaluate the
+    forces of the particles whose step ends. The lists are not symmetric any more, so a
+    loop that takes each pair once for both particles cannot use them.
+    """
+    mask = np.zeros(nbrs.offsets.size - 1, np.bool_)
+    mask[rows] = True
+    off, idx = _restrict(nbrs.offsets, nbrs.idx, mask)
+    return Neighbours(off, idx)
+
+
 @jit(inline="always")
 def chunk_rows(off: np.ndarray, ch: int, chunk: int) -> tuple[int, int, int]:
     """Work item ``ch`` of a parallel loop over CSR lists: particles [i0, i1) and their longest list.

@@ -77,10 +77,16 @@ class Param:
 
 @dataclass(frozen=True)
 class Context:
-    """Scene-wide choices that effects share: the kernel and the dimension."""
+    """Scene-wide choices that effects share: the kernel and the dimension.
+
+    ``active`` is None, or, in a step of the individual time steps
+    (:mod:`sphcourse.solver.hierarchy`), the rows (sorted indices) whose derivatives are
+    wanted: an effect with ``partial = True`` may then compute those rows only.
+    """
 
     kernel: Any         # sphcourse.solver.kernels.Kernel
     dim: int
+    active: Any = None  # ndarray of int64, or None: every particle
 
     @property
     def kernel_id(self) -> int:
@@ -127,6 +133,13 @@ class Effect:
     accumulates: tuple = ()
     #: whether compute() needs the neighbour lists
     uses_neighbours: bool = True
+    #: whether compute() may work on the active rows only (individual time steps): it is then
+    #: given ``ctx.active`` and lists that hold only those rows' neighbours, and the engine
+    #: keeps the other rows of the derivatives (``accumulates``) as they were; what it
+    #: provides on the other rows is its own choice (the h-solve sums their density at their
+    #: old h; gravity leaves their potential). An effect that leaves it False computes every
+    #: row, and the engine keeps the old derivatives of the inactive rows all the same.
+    partial: bool = False
     #: declared parameters
     PARAMS: dict = {}
 

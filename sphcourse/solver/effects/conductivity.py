@@ -91,6 +91,7 @@ class ArtificialConductivity(Effect):
     equations = "beyond the manual (Price 2008); Eqns. 5, 7 for the pair averages"
     needs = ("x", "m", "h", "rho", "p", "e")
     accumulates = ("dedt",)
+    partial = True                  # a loop over rows: restricted lists give the active rows
     PARAMS = {
         "alpha_u": Param(float, 1.0, lambda a: a >= 0, "must be >= 0",
                          "strength alpha_u of the conductivity (Price 2008 uses 1)"),

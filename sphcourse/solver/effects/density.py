@@ -206,12 +206,13 @@ def _h_terms(kernel_id, args):
         dw[k] = mj[k] * (d * f + q * _dshape(kernel_id, d, q))
 
 
-def _h_newton(x, m, h, off, idx, kernel_id, sigma, eta, tol, max_iter, h_limit, rho, iters, ok):
+def _h_newton(x, m, h, off, idx, kernel_id, sigma, eta, tol, max_iter, h_limit, rho, iters, ok, solve):
     """Per particle: solve sum_j m_j W(r_ij, h) = m_i (eta / h)^d for h by Newton's method.
 
     Only neighbours in the particle's (gather) list are used; ``h_limit`` is the
     largest h that list is complete for. ``ok[i]`` is False if the solution would
-    need a larger list (the caller then rebuilds the lists and calls again).
+    need a larger list (the caller then rebuilds the lists and calls again). A particle
+    with ``solve[i]`` False keeps its h and gets the density summed at it.
     """
     n, d = x.shape
     for ch in prange((n + CHUNK - 1) // CHUNK):
@@ -232,7 +233,7 @@ def _h_newton(x, m, h, off, idx, kernel_id, sigma, eta, tol, max_iter, h_limit, 
             hi = h[i]
             converged = False
             it = 0
-            while it < max_iter:
+            while solve[i] and it < max_iter:
                 it += 1
                 _for_kernel(kernel_id, _h_terms, (d, nn, rr, mj, w, dw, hi))
                 norm = sigma / _ipow(hi, d)
@@ -255,7 +256,7 @@ def _h_newton(x, m, h, off, idx, kernel_id, sigma, eta, tol, max_iter, h_limit, 
                     converged = True
                     break
             iters[i] = it
-            ok[i] = converged and hi <= h_limit[i]
+            ok[i] = (converged or not solve[i]) and hi <= h_limit[i]
             h[i] = min(hi, h_limit[i])
             # density at the final h
             _for_kernel(kernel_id, _h_terms, (d, nn, rr, mj, w, dw, h[i]))
@@ -277,7 +278,8 @@ def density_and_h(x: np.ndarray, m: np.ndarray, h: np.ndarray, kernel: Kernel, d
     to a relative tolerance ``tol`` in at most ``max_iter`` iterations, on
     neighbour lists built with ``margin`` times the current h; particles whose h
     outgrows their list get a new list, searched twice as far beyond h (up to 30 %)
-    each time, at most ``max_rebuilds`` times.
+    each time, at most ``max_rebuilds`` times. (:func:`density_and_h_rows` solves a few
+    particles only.)
 
     Returns
     -------
@@ -296,7 +298,7 @@ def density_and_h(x: np.ndarray, m: np.ndarray, h: np.ndarray, kernel: Kernel, d
     iters = np.zeros(n, np.int64)
     ok = np.zeros(n, np.bool_)
     fn = pick(_h_newton_serial, _h_newton_parallel, n)
-    todo = np.arange(n)
+    solve, todo = np.ones(n, np.bool_), np.arange(n)
     rebuilds = 0
     max_it = 0
     reach = np.full(n, margin - 1.0)    # h_search = (1 + reach) h; doubled for an h that outgrew it
@@ -304,7 +306,7 @@ def density_and_h(x: np.ndarray, m: np.ndarray, h: np.ndarray, kernel: Kernel, d
         h_search = h * (1.0 + reach)
         nbrs = neighbour_lists(x, h_search, kernel.support, search, gather=True)
         fn(x, m, h, nbrs.offsets, nbrs.idx, kernel_id, kernel.norm(dim), float(eta), float(tol),
-           int(max_iter), h_search, rho, iters, ok)
+           int(max_iter), h_search, rho, iters, ok, solve)
         max_it = max(max_it, int(iters[todo].max())) if todo.size else max_it
         todo = np.flatnonzero(~ok)
         grew = todo[h[todo] >= h_search[todo] * (1 - 1e-12)]
@@ -317,6 +319,51 @@ def density_and_h(x: np.ndarray, m: np.ndarray, h: np.ndarray, kernel: Kernel, d
         rebuilds += 1
     return rho, h, {"iterations": max_it, "rebuilds": rebuilds, "unconverged": int((~ok).sum()),
                     "lists": nbrs, "h_search": h_search}
+
+
+def density_and_h_rows(x: np.ndarray, m: np.ndarray, h: np.ndarray, rows: np.ndarray, kernel: Kernel,
+                       dim: int, eta: float = 1.2, tol: float = 1e-6, max_iter: int = 30,
+                       margin: float = 1.15, max_rebuilds: int = 10) -> tuple[np.ndarray, np.ndarray, dict]:
+    """:func:`density_and_h` for the particles ``rows`` alone; every other h is left as it is.
+
+    The neighbours are searched for the rows only
+    (:func:`~sphcourse.solver.active_lists.candidate_lists`), with the other particles at
+    their present h: what the individual time steps do for the particles whose step ends.
+
+    Returns
+    -------
+    rho, h : ndarray (N,)
+        The rows' density and h (``rho`` is undefined elsewhere, ``h`` the input there).
+    info : dict
+        As for :func:`density_and_h`, with ``lists`` the rows' candidate lists.
+    """
+    from sphcourse.solver.active_lists import candidate_lists
+
+    kernel_id = compiled_id(kernel)
+    n = x.shape[0]
+    h = np.array(h, dtype=np.float64, copy=True)
+    rows = np.ascontiguousarray(rows, dtype=np.int64)
+    rho = np.empty(n)
+    iters = np.zeros(n, np.int64)
+    ok = np.ones(n, np.bool_)
+    solve = np.zeros(n, np.bool_)
+    solve[rows] = True
+    fn = pick(_h_newton_serial, _h_newton_parallel, rows.size)
+    reach = np.full(n, margin - 1.0)
+    rebuilds = 0
+    while True:
+        H = np.where(solve, h * (1.0 + reach), h)
+        lists = candidate_lists(x, rows, H, H, kernel.support)
+        fn(x, m, h, lists.offsets, lists.idx, kernel_id, kernel.norm(dim), float(eta), float(tol),
+           int(max_iter), H, rho, iters, ok, solve)
+        todo = rows[~ok[rows]]
+        grew = todo[h[todo] >= H[todo] * (1 - 1e-12)]
+        if grew.size == 0 or rebuilds >= max_rebuilds:
+            break
+        reach[grew] = np.maximum(margin - 1.0, np.minimum(np.maximum(2.0 * reach[grew], 0.1), 0.3))
+        rebuilds += 1
+    return rho, h, {"iterations": int(iters[rows].max()) if rows.size else 0, "rebuilds": rebuilds,
+                    "unconverged": int((~ok[rows]).sum()), "lists": lists, "h_search": H}
 
 
 class DensityAndSmoothingLength(Effect):
@@ -332,6 +379,9 @@ class DensityAndSmoothingLength(Effect):
     needs = ("x", "m", "h")
     provides = ("rho", "h")
     uses_neighbours = False            # builds its own (gather) lists while it iterates
+    #: with ``ctx.active`` only the active particles' h and density are solved (their
+    #: neighbours searched alone); the others keep theirs
+    partial = True
     PARAMS = {
         "eta": Param(float, 1.2, lambda e: e > 0, "must be > 0", "the fudge factor of Eqn. 10"),
         "tol": Param(float, 1e-6, lambda t: 0 < t < 0.1, "must be in (0, 0.1)", "relative tolerance on h"),
@@ -348,11 +398,18 @@ class DensityAndSmoothingLength(Effect):
 
     def compute(self, state: dict, nbrs: object, ctx: Context) -> None:
         """Solve ``state["rho"]`` and ``state["h"]`` together (Eqns. 2 and 10)."""
-        rho, h, info = density_and_h(state["x"], state["m"], state["h"], ctx.kernel, ctx.dim,
-                                     self.eta, self.tol, self.max_iter, self.margin)
-        state["rho"][:] = rho
-        state["h"][:] = h
-        self._gather = (info["lists"], info["h_search"], ctx.kernel.support)
+        if ctx.active is None:
+            rho, h, info = density_and_h(state["x"], state["m"], state["h"], ctx.kernel, ctx.dim,
+                                         self.eta, self.tol, self.max_iter, self.margin)
+            state["rho"][:] = rho
+            state["h"][:] = h
+        else:                           # the individual time steps: the active particles only
+            rows = ctx.active
+            rho, h, info = density_and_h_rows(state["x"], state["m"], state["h"], rows, ctx.kernel, ctx.dim,
+                                              self.eta, self.tol, self.max_iter, self.margin)
+            state["rho"][rows] = rho[rows]
+            state["h"][rows] = h[rows]
+        self._gather = (info["lists"], info["h_search"], ctx.kernel.support, ctx.active)
         st = self.stats
         st["evaluations"] += 1
         st["iterations_max"] = max(st["iterations_max"], info["iterations"])
@@ -364,16 +421,22 @@ class DensityAndSmoothingLength(Effect):
 
         Every pair r_ij <= support (h_i + h_j) / 2 is in the gather list (searched with
         ``margin`` times the previous h, which bounds the new one) of the particle with the
-        larger h: :func:`~sphcourse.solver.neighbours.symmetric_from_gather`. None when the
-        asked radius is larger than the kernel support the lists were searched with.
+        larger h: :func:`~sphcourse.solver.neighbours.symmetric_from_gather`. After a solve
+        of the active rows only, their lists alone
+        (:func:`~sphcourse.solver.active_lists.symmetric_rows`). None when the asked radius is
+        larger than the kernel support the lists were searched with.
         """
         from sphcourse.solver.neighbours import symmetric_from_gather
 
         if self._gather is None:
             return None
-        lists, h_search, searched = self._gather
+        lists, h_search, searched, rows = self._gather
         if support > searched or not np.all(state["h"] <= h_search):
             return None                 # (an h changed since, e.g. by a subclass: search)
+        if rows is not None:            # the lists of the active rows only
+            from sphcourse.solver.active_lists import symmetric_rows
+
+            return symmetric_rows(state["x"], state["h"], lists, rows, support)
         return symmetric_from_gather(state["x"], state["h"], lists, h_search, support)
 
     def report(self) -> dict:

@@ -270,8 +270,8 @@ def pressure_and_viscosity(x: np.ndarray, v: np.ndarray, m: np.ndarray, h: np.nd
                            p: np.ndarray, c: np.ndarray, nbrs: Neighbours, kernel: Kernel, dim: int,
                            alpha: float = 1.0, beta: float = 1.0, eps: float = 0.1,
                            energy_form: str = "symmetric", dvdt: np.ndarray | None = None,
-                           dedt: np.ndarray | None = None,
-                           mu_max: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                           dedt: np.ndarray | None = None, mu_max: np.ndarray | None = None,
+                           pairs_once: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     r"""Pressure and artificial-viscosity acceleration and heating in one pass (Eqns. 2-7).
 
     .. math::
@@ -288,7 +288,8 @@ def pressure_and_viscosity(x: np.ndarray, v: np.ndarray, m: np.ndarray, h: np.nd
     :func:`~sphcourse.solver.effects.viscosity.monaghan_viscosity` with the same arguments
     (``energy_form="asymmetric"`` changes the pressure's heating as there), to round-off.
     Results are added into ``dvdt`` and ``dedt`` if given; ``mu_max`` is overwritten. A small
-    1-D run evaluates each pair once for both particles (:func:`_pv_pairs_1d`).
+    1-D run evaluates each pair once for both particles (:func:`_pv_pairs_1d`) unless
+    ``pairs_once`` is False (lists that are not symmetric: :func:`~sphcourse.solver.neighbours.restricted`).
 
     Returns
     -------
@@ -304,7 +305,7 @@ def pressure_and_viscosity(x: np.ndarray, v: np.ndarray, m: np.ndarray, h: np.nd
     dvdt = np.zeros_like(x) if dvdt is None else dvdt
     dedt = np.zeros(n) if dedt is None else dedt
     mu_max = np.zeros(n) if mu_max is None else mu_max
-    small_line = x.shape[1] == 1 and n < PARALLEL_MIN_N          # each pair once, on one thread
+    small_line = x.shape[1] == 1 and n < PARALLEL_MIN_N and pairs_once    # each pair once, one thread
     kernel_loop = _pv_pairs_1d if small_line else pick(_pv_serial, _pv_parallel, n)
     kernel_loop(x, v, m, h, rho, p, c, nbrs.offsets, nbrs.idx, kernel_id, kernel.norm(dim), float(alpha),
                 float(beta), float(eps), dvdt, dedt, mu_max, energy_form == "asymmetric")
@@ -318,7 +319,9 @@ def pressure_then_viscosity(pressure: Effect, viscosity: Effect, state: dict, nb
     The fused compute of :data:`~sphcourse.solver.effects.FUSIONS` for a
     :class:`~sphcourse.solver.effects.pressure.PressureForce` directly followed by a
     :class:`~sphcourse.solver.effects.viscosity.MonaghanViscosity`, with their parameters.
+    With ``ctx.active`` (the lists then hold only the active rows) it goes row by row.
     """
     pressure_and_viscosity(state["x"], state["v"], state["m"], state["h"], state["rho"], state["p"],
                            state["c"], nbrs, ctx.kernel, ctx.dim, viscosity.alpha, viscosity.beta,
-                           viscosity.eps, pressure.energy_form, state["dvdt"], state["dedt"], state["mu_max"])
+                           viscosity.eps, pressure.energy_form, state["dvdt"], state["dedt"], state["mu_max"],
+                           pairs_once=ctx.active is None)

@@ -31,6 +31,7 @@ class SelfGravity(Effect):
     provides = ("phi",)
     accumulates = ("dvdt",)
     uses_neighbours = False
+    partial = True
     #: "auto" uses the tree from this many particles on. Measured on generated planets
     #: (h from the 58th neighbour) with ``python -m benchmarks.gravity``: the tree at theta
     #: = 0.5 was as fast as the direct sum near 1000 particles and twice as fast near 9000,
@@ -60,9 +61,12 @@ class SelfGravity(Effect):
         h = state["h"] if self.softening == 0.0 else np.full_like(state["h"], self.softening)
         self._used = self.chosen_method(state["m"].shape[0])
         acc, phi = gravity(state["x"], state["m"], h, G=self.G, method=self._used,
-                           theta=self.theta, potential=True)
+                           theta=self.theta, potential=True, targets=ctx.active)
         state["dvdt"] += acc
-        state["phi"][:] = phi
+        if ctx.active is None:
+            state["phi"][:] = phi
+        else:                           # the rows of the particles whose step ends
+            state["phi"][ctx.active] = phi[ctx.active]
 
     def report(self) -> dict:
         """The method the run used (for ``method="auto"`` the one chosen by particle number)."""

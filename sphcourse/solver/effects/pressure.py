@@ -205,6 +205,7 @@ class PressureForce(Effect):
     equations = "Eqn. 2 (lines 2-3, pressure terms)"
     needs = ("x", "v", "m", "h", "rho", "p")
     accumulates = ("dvdt", "dedt")
+    partial = True                  # a loop over rows: restricted lists give the active rows
     PARAMS = {
         "energy_form": Param(str, "symmetric", lambda s: s in ENERGY_FORMS, f"must be one of {ENERGY_FORMS}",
                              "heating: the manual's symmetric Eqn. 2, or each particle's own pressure"),

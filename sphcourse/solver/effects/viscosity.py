@@ -233,6 +233,7 @@ class MonaghanViscosity(Effect):
     needs = ("x", "v", "m", "h", "rho", "c")
     provides = ("mu_max",)
     accumulates = ("dvdt", "dedt")
+    partial = True                  # a loop over rows: restricted lists give the active rows
     PARAMS = {
         "alpha": Param(float, 1.0, lambda a: a >= 0, "must be >= 0", "linear (bulk) viscosity alpha_Pi"),
         "beta": Param(float, 1.0, lambda b: b >= 0, "must be >= 0",
