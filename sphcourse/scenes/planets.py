@@ -245,7 +245,7 @@ def collision_scene(planet: Planet, v_rel: float | None = None, impact_parameter
                     cfl: float = 0.3, gamma: float = 2.0, eta: float = 1.2, gravity: str = "auto",
                     theta: float = 0.5, name: str = "planet-collision", energy_form: str = "asymmetric",
                     impactor: Planet | None = None, target_spin: float | None = None,
-                    impactor_spin: float | None = None) -> Scene:
+                    impactor_spin: float | None = None, individual_steps: bool = False) -> Scene:
     r"""A target (``planet``) and an impactor sent at each other, in their centre-of-mass frame.
 
     The impactor is ``impactor`` (default: a second copy of ``planet``, the manual's
@@ -266,7 +266,9 @@ def collision_scene(planet: Planet, v_rel: float | None = None, impact_parameter
     contact at v_rel. The target's particles come first in the scene (``meta["n_target"]``
     of them). ``meta["rho_surface"]``, :data:`SURFACE_DENSITY_FRACTION` of the target's
     largest density, is the density floor of the outcome measures' remnant radius
-    (:func:`sphcourse.course.outcome.remnant_and_disk`).
+    (:func:`sphcourse.course.outcome.remnant_and_disk`). ``individual_steps`` gives every
+    particle its own time step (``TimeControl(individual_steps=True)``) instead of the
+    global one.
     """
     separation = _in_units("separation", separation, "(R1+R2)")
     impact_parameter = _in_units("impact_parameter", impact_parameter, "(R1+R2)", strict=False)
@@ -294,7 +296,8 @@ def collision_scene(planet: Planet, v_rel: float | None = None, impact_parameter
     t_contact = max(d[0] - (R1 + R2), 0.0) / v if v > 0 else 1.0
     effects = planet_effects(gamma, eta, gravity, theta, energy_form, alpha=1.0, beta=2.0)
     spins = (None, None) if spin_period is not None else (target_spin, impactor_spin)
-    return Scene(name, particles, effects, TimeControl(cfl=cfl, t_end=t_end * t_contact),
+    time = TimeControl(cfl=cfl, t_end=t_end * t_contact, individual_steps=individual_steps)
+    return Scene(name, particles, effects, time,
                  description=_describe(planet, impactor, same, v, impact_parameter, spins),
                  meta={"v_rel": v, "v_esc": v_esc, "R": R1, "M": M1, "impact_parameter": impact_parameter,
                        "t_contact": t_contact, "spin_period": spin_period, "n_target": planet.n,
@@ -345,7 +348,7 @@ def planet_collision(file: str = "relaxed/Planet1035.dat", v_rel_over_escape: fl
                      t_end: float = 3.0, cfl: float = 0.3, gravity: str = "auto", theta: float = 0.5,
                      energy_form: str = "asymmetric", target: str = "", impactor: str = "",
                      mass_ratio: float = 0.0, target_spin: float | None = None,
-                     impactor_spin: float | None = None) -> Scene:
+                     impactor_spin: float | None = None, individual_steps: bool = False) -> Scene:
     """A target and an impactor colliding at ``v_rel_over_escape`` times their mutual escape speed.
 
     Parameters
@@ -376,6 +379,9 @@ def planet_collision(file: str = "relaxed/Planet1035.dat", v_rel_over_escape: fl
         not together with ``impactor``.
     target_spin, impactor_spin : float or None
         Spin period (s) about z of each body; negative: about -z. Not with ``spin_period``.
+    individual_steps : bool
+        Each particle on its own time step (:mod:`sphcourse.solver.hierarchy`); the run's
+        steps are then system steps. False (the default): one global step.
 
     Returns
     -------
@@ -398,7 +404,8 @@ def planet_collision(file: str = "relaxed/Planet1035.dat", v_rel_over_escape: fl
     return collision_scene(body1, v_rel=v, impact_parameter=impact_parameter, separation=separation,
                            spin_period=spin_period, t_end=t_end, cfl=cfl, gravity=gravity, theta=theta,
                            energy_form=energy_form, impactor=None if body2 is body1 else body2,
-                           target_spin=target_spin, impactor_spin=impactor_spin)
+                           target_spin=target_spin, impactor_spin=impactor_spin,
+                           individual_steps=individual_steps)
 
 
 def planet_collision_24h(file: str = "relaxed/Planet1035.dat", hours: float = 24.0,
@@ -406,7 +413,7 @@ def planet_collision_24h(file: str = "relaxed/Planet1035.dat", hours: float = 24
                          target_spin: float | None = JUPITER_SPIN_PERIOD,
                          impactor_spin: float | None = JUPITER_SPIN_PERIOD, snapshot_every: int = 100,
                          cfl: float = 0.3, theta: float = 0.5, target: str = "", impactor: str = "",
-                         mass_ratio: float = 0.0) -> Scene:
+                         mass_ratio: float = 0.0, individual_steps: bool = False) -> Scene:
     """The manual's Fig. 8: a glancing impact of two spinning planets, run to ``hours`` (24 h).
 
     :func:`planet_collision` with Barnes–Hut gravity (opening angle ``theta``), adaptive
@@ -416,7 +423,8 @@ def planet_collision_24h(file: str = "relaxed/Planet1035.dat", hours: float = 24
     Jupiter's period (9.84 h). The state (``x``, ``v``, ``h``, ``rho``, ``e``) is kept every
     ``snapshot_every`` steps, for the outcome against time (``snapshots.npz``; the
     summary's ``outcome`` and ``outcome_history``). ``target``, ``impactor``,
-    ``mass_ratio``, ``target_spin`` and ``impactor_spin`` as for :func:`planet_collision`.
+    ``mass_ratio``, ``target_spin``, ``impactor_spin`` and ``individual_steps`` as for
+    :func:`planet_collision` (with individual steps ``snapshot_every`` counts system steps).
     The ejecta's growing smoothing lengths do not slow the neighbour search
     (:mod:`sphcourse.solver.neighbours` sorts them into levels), and the tree's cost does
     not depend on how far they fly.
@@ -430,7 +438,8 @@ def planet_collision_24h(file: str = "relaxed/Planet1035.dat", hours: float = 24
     scene = planet_collision(file=file, v_rel_over_escape=v_rel_over_escape,
                              impact_parameter=impact_parameter, t_end=1.0, cfl=cfl, gravity="tree",
                              theta=theta, target=target, impactor=impactor, mass_ratio=mass_ratio,
-                             target_spin=target_spin, impactor_spin=impactor_spin)
+                             target_spin=target_spin, impactor_spin=impactor_spin,
+                             individual_steps=individual_steps)
     scene.name = "collision-24h"
     scene.time.t_end = hours * 3600.0
     scene.outputs = Snapshots(every=int(snapshot_every), fields=("x", "v", "h", "rho", "e"))
