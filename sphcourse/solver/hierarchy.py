@@ -9,7 +9,8 @@ checks see synchronised states, as with global steps). Inside it:
 1. **Levels.** From each particle's own limit :math:`\Delta t_i`
    (:func:`~sphcourse.solver.timebins.particle_time_steps`): the system step is
    :math:`\Delta t_\mathrm{min} 2^K`, the longest particle step at its start (at most
-   ``max_level`` levels above the finest, and not beyond ``t_end``), cut into
+   ``max_level`` levels above the finest, and not beyond ``t_end``; where several levels
+   are in use the finest step is :data:`HEADROOM` = 0.9 of the smallest limit), cut into
    :math:`2^{K + 30}` ticks; particle i takes :math:`2^{k_i}` ticks, the longest power of
    two within its limit, lowered by the limiter of Saitoh & Makino (2009): no particle's
    step more than :math:`2^{\text{gap}}` times a neighbour's
@@ -200,8 +201,21 @@ def _wake(rows, s, levels, beg, end, active, x, v_half, a, e_half, dedt, half_ti
     return woken
 
 
+#: where more than one level is in use, the finest step of a system step is this fraction of the
+#: smallest limit: a particle whose limit then shrinks a little keeps its level instead of
+#: halving its step for the rest of the system step. Evaluations of ``planet-collision`` (257
+#: global steps): 412, 300, 294, 309, 321 at 1.0, 0.95, 0.9, 0.85, 0.8 (particle updates 0.53,
+#: 0.52, 0.50, 0.50, 0.51 of the global step's)
+HEADROOM = 0.9
+
+
 def _start_levels(dt, dt_min, t_left, max_level, gap, lists):
-    """(span, tick, top, levels) of a system step from the particles' limits ``dt``."""
+    """(span, tick, top, levels) of a system step from the particles' limits ``dt``.
+
+    On one level (every limit below twice the smallest) the system step is the global step.
+    """
+    if float(np.max(dt)) >= 2.0 * dt_min:
+        dt_min = HEADROOM * dt_min
     finite = dt[np.isfinite(dt)]
     top_ratio = float(finite.max()) / dt_min if finite.size == dt.size else np.inf
     K = 0
