@@ -459,13 +459,14 @@ def _record_speed(res, folder):
                              f"{_met(got <= limit)}.")
     for path in sorted(folder.glob("planet_step*.json")):     # the default size, then --file/--particles
         ps = json.loads(path.read_text())
-        for machine, both in ps.get("runs", {}).items():
-            if both.get("swift"):
-                ratio = both["sphcourse"]["wall_time_s"] / both["swift"]["wall_time_s"]
-                lines.append(f"- Target (`python -m benchmarks.planet_step`, {ps.get('date', '?')[:10]}, "
-                             f"{both['sphcourse']['particles']} particles, {machine}): within "
-                             f"{t['planet_step_over_swift']:.0f}x SWIFT's wall time: {ratio:.2f}x, "
-                             f"{_met(ratio <= t['planet_step_over_swift'])}.")
+        for machine, run_ in ps.get("runs", {}).items():
+            for key, way in (("sphcourse", "global steps"), ("sphcourse_individual", "individual steps")):
+                if run_.get("swift") and key in run_:
+                    ratio = run_[key]["wall_time_s"] / run_["swift"]["wall_time_s"]
+                    lines.append(f"- Target (`python -m benchmarks.planet_step`, {ps.get('date', '?')[:10]}, "
+                                 f"{run_[key]['particles']} particles, {machine}, {way}): within "
+                                 f"{t['planet_step_over_swift']:.0f}x SWIFT's wall time: {ratio:.2f}x, "
+                                 f"{_met(ratio <= t['planet_step_over_swift'])}.")
     return lines
 
 

@@ -9,6 +9,10 @@ that SWIFT binary on them (planetary hydro, cubic spline, gamma = 2, as
 ``python -m sphcourse swift-export`` prints; no MPI) to the same time, in the same run,
 and reports the ratio of the two wall times. Without ``--swift`` that column is skipped.
 
+Both ways of stepping are run (``--steps both``, the default): the global adaptive step and
+individual time steps (``TimeControl(individual_steps=True)``: each particle on its own
+power-of-two step, as SWIFT steps them); ``--steps global`` or ``--steps individual`` runs one.
+
 Each measurement is made twice: on a quiet machine and with one other busy process (a
 CPU-bound loop that this benchmark starts on one core and stops afterwards), since a
 shared core is what a student's laptop often gives. ``--file PLANET.dat`` collides two
@@ -80,25 +84,28 @@ def _scene(file):
 SHORT_WARM_UP_FROM = 10_000
 
 
-def _course(file) -> dict:
+def _course(file, individual: bool = False) -> dict:
     import dataclasses
 
     from sphcourse.solver.engine import run
 
     warm = _scene(file)                  # numba's cache loaded, the run's code warm
+    warm.time = dataclasses.replace(warm.time, individual_steps=individual)
     if warm.particles.n >= SHORT_WARM_UP_FROM:
         warm.time = dataclasses.replace(warm.time, t_end=0.02 * warm.time.t_end)
     run(warm)
     scene = _scene(file)
+    scene.time = dataclasses.replace(scene.time, individual_steps=individual)
     t0 = time.perf_counter()
     res = run(scene)
     wall = time.perf_counter() - t0
-    evals = res.steps + 1
+    evals = res.individual_steps.get("evaluations", res.steps) + 1
     return {"particles": int(res.state["m"].size), "steps": res.steps, "t_end_s": res.t,
-            "wall_time_s": wall, "ms_per_step": 1e3 * wall / res.steps,
+            "wall_time_s": wall, "ms_per_step": 1e3 * wall / res.steps, "evaluations": evals,
             "parts_ms_per_evaluation": {k: 1e3 * v / evals for k, v in res.timings.items()},
             "gravity": res.summary()["effect_reports"].get("self_gravity", {}),
-            "energy_drift": res.energy_drift()}
+            "energy_drift": res.energy_drift(), **({"individual_steps": res.individual_steps}
+                                                   if individual else {})}
 
 
 def _swift(binary, file, work: Path, threads: int) -> dict:
@@ -138,20 +145,38 @@ def _relaxed_planet(n: int, work: Path) -> Path:
     return path
 
 
+#: the ways of stepping: (key in a run, label)
+_WAYS = (("sphcourse", "global steps"), ("sphcourse_individual", "individual steps"))
+
+
 def _table(result) -> str:
-    rows = ["| machine | sphcourse: steps, wall time | ms per step | SWIFT: wall time | sphcourse / SWIFT |",
-            "|---|---|---|---|---|"]
+    rows = ["| machine | sphcourse, global steps: steps, wall time | individual steps: system steps "
+            "(evaluations), wall time | SWIFT: wall time | global / SWIFT | individual / SWIFT |",
+            "|---|---|---|---|---|---|"]
     for label, r in result["runs"].items():
-        c, s = r["sphcourse"], r.get("swift")
+        s = r.get("swift")
+        cells = []
+        for key, _ in _WAYS:
+            c = r.get(key)
+            if c is None:
+                cells.append("not run")
+            elif key == "sphcourse":
+                cells.append(f"{c['steps']}, {c['wall_time_s']:.2f} s")
+            else:
+                cells.append(f"{c['steps']} ({c['evaluations']}), {c['wall_time_s']:.2f} s")
+        ratios = [f"{r[k]['wall_time_s'] / s['wall_time_s']:.2f}" if s and k in r else "—" for k, _ in _WAYS]
         sw = f"{s['wall_time_s']:.2f} s" if s else "not run"
-        ratio = f"{c['wall_time_s'] / s['wall_time_s']:.2f}" if s else "—"
-        rows.append(f"| {label} | {c['steps']}, {c['wall_time_s']:.2f} s | {c['ms_per_step']:.1f} | {sw} "
-                    f"| {ratio} |")
-    quiet = result["runs"]["quiet"]["sphcourse"]
-    parts = ", ".join(f"{k} {v:.2f} ms" for k, v in sorted(quiet["parts_ms_per_evaluation"].items(),
-                                                           key=lambda kv: -kv[1]))
-    return ("\n".join(rows) + f"\n\nParts of a step on the quiet machine, per evaluation: {parts}; gravity "
-            f"by {quiet['gravity'].get('method_used', '?')} ({quiet['particles']} particles).\n")
+        rows.append(f"| {label} | {cells[0]} | {cells[1]} | {sw} | {ratios[0]} | {ratios[1]} |")
+    lines = []
+    quiet = result["runs"]["quiet"]
+    for key, name in _WAYS:
+        if key in quiet:
+            c = quiet[key]
+            parts = ", ".join(f"{k} {v:.2f} ms" for k, v in sorted(c["parts_ms_per_evaluation"].items(),
+                                                                   key=lambda kv: -kv[1]))
+            lines.append(f"Parts of an evaluation on the quiet machine, {name}: {parts}; gravity by "
+                         f"{c['gravity'].get('method_used', '?')} ({c['particles']} particles).")
+    return "\n".join(rows) + "\n\n" + "\n\n".join(lines) + "\n"
 
 
 def main(argv=None) -> int:
@@ -162,6 +187,8 @@ def main(argv=None) -> int:
     ap.add_argument("--particles", type=int, default=None, metavar="N",
                     help="make and relax a planet of about N particles (kept in --work) instead")
     ap.add_argument("--threads", type=int, default=os.cpu_count() or 2)
+    ap.add_argument("--steps", choices=("both", "global", "individual"), default="both",
+                    help="the course's runs: global steps, individual steps or both (default)")
     ap.add_argument("--work", type=Path, default=HERE / "_planet_step_work")
     ap.add_argument("--out", type=Path, default=HERE)
     args = ap.parse_args(argv)
@@ -186,13 +213,17 @@ def main(argv=None) -> int:
               "swift": str(args.swift) if args.swift else None, "runs": {}}
     for label, busy in (("quiet", False), ("one other busy process", True)):
         with _Busy(busy):
-            run = {"sphcourse": _course(args.file)}
+            run = {}
+            for key, _ in _WAYS:
+                individual = key == "sphcourse_individual"
+                if args.steps == "both" or (args.steps == "individual") == individual:
+                    run[key] = _course(args.file, individual)
             if args.swift is not None:
                 folder = args.work / label.replace(" ", "_")
                 run["swift"] = _swift(args.swift, args.file, folder, args.threads)
         result["runs"][label] = run
         (args.out / f"{stem}.json").write_text(json.dumps(result, indent=2) + "\n")
-    quiet = result["runs"]["quiet"]["sphcourse"]
+    quiet = next(iter(result["runs"]["quiet"].values()))
     md = (f"`planet-collision` ({quiet['particles']} particles) to t = {quiet['t_end_s']:.0f} s, measured "
           f"{result['date'][:10]} on {result['cpus']} CPUs.\n\n" + _table(result))
     (args.out / f"{stem}.md").write_text(md)

@@ -13,8 +13,9 @@ weighted by the global step's evaluations per unit time (N / dt_min) between kep
 
 This is the saving in *particle updates* (the particles whose forces are computed). It is
 the most individual steps can save on these states: what a step costs besides (a search
-or a gravity tree over all particles, the drift of all) does not shrink with it. The
-library's integrator does not step the hierarchy yet; this benchmark says what it is worth.
+or a gravity tree over all particles, the drift of all) does not shrink with it.
+``python -m benchmarks.individual_steps`` measures what the engine's individual steps
+(``TimeControl(individual_steps=True)``) save in fact.
 
 Writes ``time_bins.json`` and ``time_bins.md`` next to this file (``--out DIR`` elsewhere;
 ``time_bins_<scene>.*`` for another scene).

@@ -186,14 +186,18 @@ def test_planet_step_benchmark_table_and_refusals(tmp_path):
     from benchmarks import planet_step
 
     course = {"particles": 2070, "steps": 257, "t_end_s": 2816.0, "wall_time_s": 7.5, "ms_per_step": 29.2,
-              "parts_ms_per_evaluation": {"self_gravity": 13.0, "density_h_solve": 8.0},
+              "evaluations": 258, "parts_ms_per_evaluation": {"self_gravity": 13.0, "density_h_solve": 8.0},
               "gravity": {"method_used": "brute"}}
-    result = {"runs": {"quiet": {"sphcourse": course, "swift": {"wall_time_s": 2.5}},
+    ind = {**course, "steps": 28, "evaluations": 295, "wall_time_s": 4.0}
+    result = {"runs": {"quiet": {"sphcourse": course, "sphcourse_individual": ind,
+                                 "swift": {"wall_time_s": 2.5}},
                        "one other busy process": {"sphcourse": course}}}
     text = planet_step._table(result)
-    assert "| quiet | 257, 7.50 s | 29.2 | 2.50 s | 3.00 |" in text
-    assert "| one other busy process | 257, 7.50 s | 29.2 | not run | — |" in text
-    assert "self_gravity 13.00 ms, density_h_solve 8.00 ms" in text and "gravity by brute" in text
+    assert "| quiet | 257, 7.50 s | 28 (295), 4.00 s | 2.50 s | 3.00 | 1.60 |" in text
+    assert "| one other busy process | 257, 7.50 s | not run | not run | — | — |" in text
+    assert "global steps: self_gravity 13.00 ms, density_h_solve 8.00 ms" in text
+    assert "gravity by brute" in text
+    assert "individual steps: self_gravity 13.00 ms" in text
     with pytest.raises(SystemExit, match="not an executable file"):
         planet_step.main(["--swift", str(tmp_path / "nothing"), "--out", str(tmp_path)])
     for bad in (["--file", str(tmp_path / "p.dat"), "--particles", "500"], ["--particles", "50"]):
@@ -227,3 +231,26 @@ def test_time_bins_benchmark_on_a_short_collision(tmp_path, monkeypatch):
     with pytest.raises(SystemExit):
         time_bins.main(["--every", "0", "--out", str(tmp_path)])
     assert not list(tmp_path.glob("time_bins*"))
+
+
+def test_individual_steps_benchmark_on_a_short_collision(tmp_path, monkeypatch):
+    """Both ways of stepping a short collision, the table, and the refusal of a fixed step."""
+    if str(ROOT) not in sys.path:
+        sys.path.insert(0, str(ROOT))
+    from benchmarks import individual_steps
+    from sphcourse import scenes
+
+    real = scenes.make_scene
+    monkeypatch.setattr(scenes, "make_scene", lambda name: real(name, t_end=0.3))    # 0.3 contact times
+    res = individual_steps.measure("planet-collision", 1)
+    g, h = res["ways"]["global"], res["ways"]["individual"]
+    assert g["updates_fraction"] == 1.0 and 0 < h["updates_fraction"] <= 1.0
+    assert h["steps"] <= g["steps"] and len(g["wall_times_s"]) == len(h["wall_times_s"]) == 1
+    assert 0 < g["bound_mass_fraction"] <= 1 and res["speed_up"] > 0
+    text = individual_steps.markdown(res)
+    assert "| global | " in text and " system steps |" in text and "times as fast" in text
+    with pytest.raises(SystemExit, match="fixed time step"):
+        individual_steps.measure("sod-lab", 1)
+    with pytest.raises(SystemExit):
+        individual_steps.main(["--repeats", "0", "--out", str(tmp_path)])
+    assert not list(tmp_path.glob("individual_steps*"))

@@ -346,3 +346,28 @@ if __name__ == "__main__":
         print(f"## {name} ({result.wall_time:.1f} s)")
         for key, bound in bounds_of(name).items():
             print(f"{key:26s} measured {result.measured.get(key, float('nan')):<10.3g} bound {bound:.3g}")
+
+
+#: where individual time steps get bounds of their own: the pair forces between neighbours on
+#: different levels act at different times, so momentum and energy are conserved only as well
+#: as the integration is accurate. Measured (TimeControl defaults, level_gap 1): the 5 v_esc
+#: impact's momentum change 3.5e-05, energy drift and largest error 0.0037 (global step:
+#: 5e-17, 0.00087); the Sedov blast keeps the global step's bounds (drift 0.00039, radius
+#: error 0.060, exponent error 0.093)
+INDIVIDUAL_BOUNDS = {"planet-collision": {"momentum_change": 1e-4, "energy_drift": 0.006,
+                                          "energy_error": 0.006}}
+
+
+@pytest.mark.parametrize("case", ["sedov_blast", "planet_collision"])
+def test_hard_cases_hold_their_bounds_with_individual_steps(case):
+    """The blast (hot particles on short steps, the cold background on long ones, the shock
+    running into sleeping particles) and the 5 v_esc impact, each particle on its own step:
+    the bounds of the global step, or those of :data:`INDIVIDUAL_BOUNDS`."""
+    res = getattr(hard_cases, case)(individual_steps=True)
+    for key, arr in res.state.items():
+        assert np.all(np.isfinite(arr)), f"{res.case}: final {key} not finite"
+    assert res.state["rho"].min() > 0 and res.state["e"].min() >= 0
+    bounds = {**bounds_of(res.case), **INDIVIDUAL_BOUNDS.get(res.case, {})}
+    assert set(res.measured) <= set(bounds)
+    bad = violations(res.case, res.measured, bounds)
+    assert not bad, "; ".join(bad)

@@ -348,7 +348,8 @@ def riemann_exact(result: StressResult, x: ArrayLike) -> RiemannSolution:
 
 def sedov_blast(n_side: int = 16, gamma: float = 5.0 / 3.0, E: float = 1.0, rho0: float = 1.0,
                 t_end: float = 0.05, eta: float = 1.2, cfl: float = 0.3, e_background: float = 1e-5,
-                energy_form: str = "asymmetric", snapshot_every: int = 3) -> StressResult:
+                energy_form: str = "asymmetric", snapshot_every: int = 3,
+                individual_steps: bool = False) -> StressResult:
     r"""A 3-D point explosion on a lattice cube, against the Sedov–Taylor solution.
 
     ``n_side**3`` equal-mass particles fill the unit cube at density ``rho0`` (cold,
@@ -374,6 +375,10 @@ def sedov_blast(n_side: int = 16, gamma: float = 5.0 / 3.0, E: float = 1.0, rho0
     gamma, E, rho0, t_end, eta, cfl, e_background, snapshot_every
         Adiabatic index, blast energy (J), ambient density, end time, h / dx, Courant
         number, background specific internal energy and the snapshot interval (steps).
+    individual_steps : bool
+        Each particle on its own time step (``TimeControl(individual_steps=True)``): the
+        blast's hot particles on short steps, the cold background on long ones, the shock
+        running into particles that the limiter must wake.
 
     Returns
     -------
@@ -389,7 +394,7 @@ def sedov_blast(n_side: int = 16, gamma: float = 5.0 / 3.0, E: float = 1.0, rho0
     from sphcourse.exact.sedov import sedov_xi0, shock_radius
 
     scene = _sedov_scene(n_side, gamma, E, rho0, t_end, eta, cfl, e_background, energy_form,
-                         snapshot_every)
+                         snapshot_every, individual_steps)
     n = scene.particles.n
     dx = 1.0 / n_side
     res = run(scene)
@@ -418,7 +423,8 @@ def sedov_blast(n_side: int = 16, gamma: float = 5.0 / 3.0, E: float = 1.0, rho0
               "energy_form": energy_form, "dx": dx})
 
 
-def _sedov_scene(n_side, gamma, E, rho0, t_end, eta, cfl, e_background, energy_form, snapshot_every):
+def _sedov_scene(n_side, gamma, E, rho0, t_end, eta, cfl, e_background, energy_form, snapshot_every,
+                 individual_steps=False):
     """The blast's scene: the lattice, the energy deposited with kernel weights, the effects."""
     from sphcourse.solver.kernels import get_kernel
 
@@ -436,7 +442,7 @@ def _sedov_scene(n_side, gamma, E, rho0, t_end, eta, cfl, e_background, energy_f
                *pressure_effects(energy_form),
                ("monaghan_viscosity", {"alpha": 1.0, "beta": 2.0})]
     return Scene("sedov-blast", Particles(x=x, m=m, h=eta * dx, e=e), effects,
-                 TimeControl(cfl=cfl, t_end=t_end),
+                 TimeControl(cfl=cfl, t_end=t_end, individual_steps=individual_steps),
                  outputs=Snapshots(every=snapshot_every, fields=("x", "v", "rho")),
                  description=f"Sedov-Taylor blast, {n} particles on a lattice, E = {E}")
 
@@ -630,7 +636,7 @@ def _body(state):
 
 def planet_collision(n: int = 300, v_over_escape: float = 5.0, impact_parameter: float = 0.0,
                      t_end: float = 5.0, cfl: float = 0.3, energy_form: str = "asymmetric",
-                     seed: int = 0) -> StressResult:
+                     seed: int = 0, individual_steps: bool = False) -> StressResult:
     r"""Two small planets colliding at several times their mutual escape speed.
 
     A Jupiter-like :math:`n = 1` polytrope of about ``n`` particles
@@ -640,6 +646,7 @@ def planet_collision(n: int = 300, v_over_escape: float = 5.0, impact_parameter:
     time to contact: at 5 v_esc they pass through each other and fly apart as hot debris.
     The manual's symmetric energy equation stops this run (a cold surface particle is
     cooled to zero next to the shocked gas); ``energy_form="asymmetric"`` runs it.
+    ``individual_steps`` gives each particle its own time step.
 
     Returns
     -------
@@ -656,7 +663,7 @@ def planet_collision(n: int = 300, v_over_escape: float = 5.0, impact_parameter:
     R = planet.radius()
     v_esc = mutual_escape_speed(M, R, M, R)
     scene = collision_scene(planet, v_rel=v_over_escape * v_esc, impact_parameter=impact_parameter,
-                            t_end=t_end, cfl=cfl)
+                            t_end=t_end, cfl=cfl, individual_steps=individual_steps)
     if energy_form != "symmetric":
         k = [e.name for e in scene.effects].index("pressure_force")
         scene.effects[k:k + 1] = [Scene._as_effect(e) for e in pressure_effects(energy_form)]

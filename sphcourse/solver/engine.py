@@ -187,10 +187,17 @@ class TimeControl:
     max_dt_over_cfl: float | None = MAX_DT_OVER_CFL
     #: individual (hierarchical, power-of-two) time steps instead of one global step
     individual_steps: bool = False
-    #: the neighbour limiter of the individual steps (Saitoh & Makino 2009): levels apart at most
-    level_gap: int | None = 2
-    #: the most levels of the individual steps above the finest at a system step's start
-    max_level: int = 8
+    #: the neighbour limiter of the individual steps (Saitoh & Makino 2009): levels apart at most.
+    #: They recommend 2 (a factor 4); 1 (a factor 2) conserves energy better where neighbours'
+    #: steps differ: energy drift of a 5 v_esc impact (tests/test_stress.py) 0.0129 at 2, 0.0037
+    #: at 1, 0.00087 at 0 and with the global step; planet-collision updates 0.507 of the global
+    #: step's particles at 2, 0.525 at 1
+    level_gap: int | None = 1
+    #: the most levels of the individual steps above the finest at a system step's start: a
+    #: system step is at most 2**max_level finest steps. On planet-collision 3 updates 0.507
+    #: of the global step's particles in 41 system steps, 8 0.503 in 28; a Sedov blast's cold
+    #: background would otherwise sleep through the run in one system step
+    max_level: int = 3
 
     def __post_init__(self):
         def positive(name, val, kind=float):

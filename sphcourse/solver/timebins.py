@@ -16,7 +16,8 @@ This module holds the pieces that do not depend on the integrator:
   the global step's.
 
 ``benchmarks/time_bins.py`` measures with them what individual steps could save on the
-course's scenes. (The integrator that steps the hierarchy is not part of the library yet.)
+course's scenes; :mod:`sphcourse.solver.hierarchy` steps the hierarchy
+(``TimeControl(individual_steps=True)``).
 """
 from __future__ import annotations
 
