@@ -40,7 +40,7 @@ def test_run_sod_lab_writes_results(tmp_path):
     assert s["scene"]["name"] == "sod-lab" and s["steps"] == 40
     assert [e["name"] for e in s["scene"]["effects"]] == [
         "density_summation", "ideal_gas", "pressure_force", "monaghan_viscosity"]
-    assert s["scene"]["effects"][3]["params"] == {"alpha": 1.0, "beta": 1.0, "eps": 0.1}
+    assert s["scene"]["effects"][3]["params"] == {"alpha": 1.0, "beta": 1.0, "eps": 0.1, "balsara": False}
     assert set(s["wall_time_per_part_s"]) >= {"density_summation", "pressure_force+monaghan_viscosity",
                                               "neighbour_search"}
     assert s["fused_pair_loops"] == ["pressure_force+monaghan_viscosity"]

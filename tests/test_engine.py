@@ -74,7 +74,7 @@ def test_unknown_names_and_parameters_refused_loudly():
     with pytest.raises(SceneError, match=f"unknown effect 'magnetism'; known effects: {known}$"):
         Scene("s", tube_particles(), ["magnetism"], TimeControl(dt=1e-3, n_steps=1))
     with pytest.raises(SceneError,
-                       match=r"unknown parameter\(s\) 'alpah'; known parameters: alpha, beta, eps"):
+                       match=r"unknown parameter\(s\) 'alpah'; known parameters: alpha, balsara, beta, eps"):
         Scene("s", tube_particles(), [("monaghan_viscosity", {"alpah": 1.0})],
               TimeControl(dt=1e-3, n_steps=1))
     with pytest.raises(TypeError, match="parameter 'gamma' must be of type float"):

@@ -116,7 +116,8 @@ def _state3d(n=300, seed=3):
     rho = rng.uniform(0.9, 1.1, n)
     e = rng.uniform(1.0, 2.0, n)
     return {"x": x, "v": rng.normal(0.0, 0.3, (n, 3)), "m": m, "h": h, "rho": rho, "e": e,
-            "p": 0.4 * rho * e, "c": np.sqrt(0.56 * e), "mu_max": np.zeros(n), "phi": np.zeros(n)}
+            "p": 0.4 * rho * e, "c": np.sqrt(0.56 * e), "mu_max": np.zeros(n), "phi": np.zeros(n),
+            "div_v": np.zeros(n), "curl_v": np.zeros(n)}
 
 
 PARTIAL = sorted(name for name in EFFECTS if effect_class(name).partial)

@@ -186,8 +186,8 @@ def test_compiled_code_gives_nan_for_an_unknown_id():
     has_nbrs = nbrs.offsets[1:] > nbrs.offsets[:-1]
     assert has_nbrs.all() and np.all(np.isnan(dv)) and np.all(np.isnan(de))
     dv, de, mu = np.zeros_like(x), np.zeros(n), np.zeros(n)
-    viscosity._monaghan_serial(x, v, m, h, np.ones(n), np.ones(n), nbrs.offsets, nbrs.idx, 3, 1.0,
-                               1.0, 1.0, 0.1, dv, de, mu)
+    viscosity._monaghan_serial(x, v, m, h, np.ones(n), np.ones(n), np.ones(n), nbrs.offsets, nbrs.idx, 3,
+                               1.0, 1.0, 1.0, 0.1, dv, de, mu)
     assert np.isnan(dv).any()
     assert not np.any(np.isfinite(dv) & (dv != 0)), "a finite viscous force from an unknown kernel"
     out = np.zeros(n)

@@ -42,7 +42,7 @@ def _planet_path(file: str) -> str:
 
 def planet_effects(gamma: float = 2.0, eta: float = 1.2, gravity: str = "auto", theta: float = 0.5,
                    energy_form: str = "asymmetric", alpha: float = 1.0,
-                   beta: float = 2.0) -> list[tuple[str, dict]]:
+                   beta: float = 2.0, balsara: bool = False) -> list[tuple[str, dict]]:
     """The effect list of a self-gravitating planet (also of two colliding ones).
 
     Density with the smoothing length solved per particle (Eqn. 10), the ideal-gas
@@ -63,6 +63,9 @@ def planet_effects(gamma: float = 2.0, eta: float = 1.2, gravity: str = "auto", 
         Form of the pressure heating (see :func:`sphcourse.solver.effects.pressure.pressure_force`).
     alpha, beta : float
         Monaghan viscosity parameters.
+    balsara : bool
+        Balsara's switch on the viscosity (beyond the manual), which spares the shear of a
+        spinning planet: adds ``velocity_gradients`` before the pressure force.
 
     Returns
     -------
@@ -71,8 +74,9 @@ def planet_effects(gamma: float = 2.0, eta: float = 1.2, gravity: str = "auto", 
     """
     return [("density_h_solve", {"eta": eta}),
             ("ideal_gas", {"gamma": gamma, "sound_speed": "adiabatic"}),
+            *([("velocity_gradients", {})] if balsara else []),
             ("pressure_force", {"energy_form": energy_form}),
-            ("monaghan_viscosity", {"alpha": alpha, "beta": beta}),
+            ("monaghan_viscosity", {"alpha": alpha, "beta": beta, **({"balsara": True} if balsara else {})}),
             ("self_gravity", {"method": gravity, "theta": theta})]
 
 
@@ -245,7 +249,8 @@ def collision_scene(planet: Planet, v_rel: float | None = None, impact_parameter
                     cfl: float = 0.3, gamma: float = 2.0, eta: float = 1.2, gravity: str = "auto",
                     theta: float = 0.5, name: str = "planet-collision", energy_form: str = "asymmetric",
                     impactor: Planet | None = None, target_spin: float | None = None,
-                    impactor_spin: float | None = None, individual_steps: bool = False) -> Scene:
+                    impactor_spin: float | None = None, individual_steps: bool = False,
+                    balsara: bool = False) -> Scene:
     r"""A target (``planet``) and an impactor sent at each other, in their centre-of-mass frame.
 
     The impactor is ``impactor`` (default: a second copy of ``planet``, the manual's
@@ -268,7 +273,7 @@ def collision_scene(planet: Planet, v_rel: float | None = None, impact_parameter
     largest density, is the density floor of the outcome measures' remnant radius
     (:func:`sphcourse.course.outcome.remnant_and_disk`). ``individual_steps`` gives every
     particle its own time step (``TimeControl(individual_steps=True)``) instead of the
-    global one.
+    global one; ``balsara`` switches the viscosity with Balsara's factor (:func:`planet_effects`).
     """
     separation = _in_units("separation", separation, "(R1+R2)")
     impact_parameter = _in_units("impact_parameter", impact_parameter, "(R1+R2)", strict=False)
@@ -294,7 +299,7 @@ def collision_scene(planet: Planet, v_rel: float | None = None, impact_parameter
     m, rho, p = (np.concatenate([getattr(planet, k), getattr(impactor, k)]) for k in ("m", "rho", "p"))
     particles = Particles(x=x, v=vel, m=m, h=eta * np.cbrt(m / rho), e=p / ((gamma - 1) * rho))
     t_contact = max(d[0] - (R1 + R2), 0.0) / v if v > 0 else 1.0
-    effects = planet_effects(gamma, eta, gravity, theta, energy_form, alpha=1.0, beta=2.0)
+    effects = planet_effects(gamma, eta, gravity, theta, energy_form, alpha=1.0, beta=2.0, balsara=balsara)
     spins = (None, None) if spin_period is not None else (target_spin, impactor_spin)
     time = TimeControl(cfl=cfl, t_end=t_end * t_contact, individual_steps=individual_steps)
     return Scene(name, particles, effects, time,
@@ -348,7 +353,8 @@ def planet_collision(file: str = "relaxed/Planet1035.dat", v_rel_over_escape: fl
                      t_end: float = 3.0, cfl: float = 0.3, gravity: str = "auto", theta: float = 0.5,
                      energy_form: str = "asymmetric", target: str = "", impactor: str = "",
                      mass_ratio: float = 0.0, target_spin: float | None = None,
-                     impactor_spin: float | None = None, individual_steps: bool = False) -> Scene:
+                     impactor_spin: float | None = None, individual_steps: bool = False,
+                    balsara: bool = False) -> Scene:
     """A target and an impactor colliding at ``v_rel_over_escape`` times their mutual escape speed.
 
     Parameters
@@ -382,6 +388,8 @@ def planet_collision(file: str = "relaxed/Planet1035.dat", v_rel_over_escape: fl
     individual_steps : bool
         Each particle on its own time step (:mod:`sphcourse.solver.hierarchy`); the run's
         steps are then system steps. False (the default): one global step.
+    balsara : bool
+        Balsara's switch on the viscosity (:func:`planet_effects`; beyond the manual).
 
     Returns
     -------
@@ -405,7 +413,7 @@ def planet_collision(file: str = "relaxed/Planet1035.dat", v_rel_over_escape: fl
                            spin_period=spin_period, t_end=t_end, cfl=cfl, gravity=gravity, theta=theta,
                            energy_form=energy_form, impactor=None if body2 is body1 else body2,
                            target_spin=target_spin, impactor_spin=impactor_spin,
-                           individual_steps=individual_steps)
+                           individual_steps=individual_steps, balsara=balsara)
 
 
 def planet_collision_24h(file: str = "relaxed/Planet1035.dat", hours: float = 24.0,
@@ -413,7 +421,8 @@ def planet_collision_24h(file: str = "relaxed/Planet1035.dat", hours: float = 24
                          target_spin: float | None = JUPITER_SPIN_PERIOD,
                          impactor_spin: float | None = JUPITER_SPIN_PERIOD, snapshot_every: int = 100,
                          cfl: float = 0.3, theta: float = 0.5, target: str = "", impactor: str = "",
-                         mass_ratio: float = 0.0, individual_steps: bool = False) -> Scene:
+                         mass_ratio: float = 0.0, individual_steps: bool = False,
+                         balsara: bool = False) -> Scene:
     """The manual's Fig. 8: a glancing impact of two spinning planets, run to ``hours`` (24 h).
 
     :func:`planet_collision` with Barnes–Hut gravity (opening angle ``theta``), adaptive
@@ -423,7 +432,7 @@ def planet_collision_24h(file: str = "relaxed/Planet1035.dat", hours: float = 24
     Jupiter's period (9.84 h). The state (``x``, ``v``, ``h``, ``rho``, ``e``) is kept every
     ``snapshot_every`` steps, for the outcome against time (``snapshots.npz``; the
     summary's ``outcome`` and ``outcome_history``). ``target``, ``impactor``,
-    ``mass_ratio``, ``target_spin``, ``impactor_spin`` and ``individual_steps`` as for
+    ``mass_ratio``, ``target_spin``, ``impactor_spin``, ``individual_steps`` and ``balsara`` as for
     :func:`planet_collision` (with individual steps ``snapshot_every`` counts system steps).
     The ejecta's growing smoothing lengths do not slow the neighbour search
     (:mod:`sphcourse.solver.neighbours` sorts them into levels), and the tree's cost does
@@ -439,7 +448,7 @@ def planet_collision_24h(file: str = "relaxed/Planet1035.dat", hours: float = 24
                              impact_parameter=impact_parameter, t_end=1.0, cfl=cfl, gravity="tree",
                              theta=theta, target=target, impactor=impactor, mass_ratio=mass_ratio,
                              target_spin=target_spin, impactor_spin=impactor_spin,
-                             individual_steps=individual_steps)
+                             individual_steps=individual_steps, balsara=balsara)
     scene.name = "collision-24h"
     scene.time.t_end = hours * 3600.0
     scene.outputs = Snapshots(every=int(snapshot_every), fields=("x", "v", "h", "rho", "e"))

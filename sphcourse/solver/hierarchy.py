@@ -204,8 +204,8 @@ def _wake(rows, s, levels, beg, end, active, x, v_half, a, e_half, dedt, half_ti
 #: where more than one level is in use, the finest step of a system step is this fraction of the
 #: smallest limit: a particle whose limit then shrinks a little keeps its level instead of
 #: halving its step for the rest of the system step. Evaluations of ``planet-collision`` (257
-#: global steps): 412, 300, 294, 309, 321 at 1.0, 0.95, 0.9, 0.85, 0.8 (particle updates 0.53,
-#: 0.52, 0.50, 0.50, 0.51 of the global step's)
+#: global steps; measured with level_gap 2 and max_level 8): 412, 300, 294, 309, 321 at 1.0, 0.95,
+#: 0.9, 0.85, 0.8 (particle updates 0.53, 0.52, 0.50, 0.50, 0.51 of the global step's)
 HEADROOM = 0.9
 
 

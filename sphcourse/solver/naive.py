@@ -17,7 +17,7 @@ if TYPE_CHECKING:
 
     from sphcourse.solver.kernels import Kernel
 
-__all__ = ["pair_geometry", "density", "eos", "accelerations", "conductivity"]
+__all__ = ["pair_geometry", "density", "eos", "accelerations", "conductivity", "velocity_gradients"]
 
 
 def pair_geometry(x: ArrayLike, h: ArrayLike, kernel: str | Kernel = "cubic"
@@ -63,9 +63,13 @@ def eos(rho: np.ndarray, e: np.ndarray, gamma: float = 1.4,
 
 def accelerations(x: ArrayLike, v: ArrayLike, m: ArrayLike, h: ArrayLike, rho: np.ndarray, p: np.ndarray,
                   c: np.ndarray | None = None, kernel: str | Kernel = "cubic", alpha: float = 1.0,
-                  beta: float = 1.0, eps: float = 0.1,
-                  viscosity: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    r"""dv/dt and de/dt of Eqn. (2) with Monaghan's :math:`\Pi_{ij}` (Eqns. 3–7) if ``viscosity``."""
+                  beta: float = 1.0, eps: float = 0.1, viscosity: bool = True,
+                  switch: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    r"""dv/dt and de/dt of Eqn. (2) with Monaghan's :math:`\Pi_{ij}` (Eqns. 3–7) if ``viscosity``.
+
+    ``switch``: a factor f_i per particle (Balsara's); :math:`\Pi_{ij}` is then multiplied by
+    :math:`(f_i + f_j) / 2`.
+    """
     x = np.asarray(x, dtype=np.float64)
     if x.ndim == 1:
         x = x[:, None]
@@ -81,6 +85,8 @@ def accelerations(x: ArrayLike, v: ArrayLike, m: ArrayLike, h: ArrayLike, rho: n
         cbar = 0.5 * (c[:, None] + c[None, :])                            # Eqn. 6
         rhobar = 0.5 * (rho[:, None] + rho[None, :])                      # Eqn. 5
         Pi = np.where(vdotx < 0, (-alpha * cbar * phi + beta * phi**2) / rhobar, 0.0)   # Eqn. 3
+        if switch is not None:
+            Pi = Pi * 0.5 * (switch[:, None] + switch[None, :])
         term = term + Pi
     np.fill_diagonal(term, 0.0)
     dvdt = -np.einsum("j,ij,ijc->ic", m, term, gradW)
@@ -110,3 +116,26 @@ def conductivity(x: ArrayLike, m: ArrayLike, h: ArrayLike, rho: np.ndarray, p: n
     term = m[None, :] * alpha_u * vsig * (e[:, None] - e[None, :]) / rhobar * dwdr
     term[r == 0] = 0.0
     return term.sum(axis=1)
+
+
+def velocity_gradients(x: ArrayLike, v: ArrayLike, m: ArrayLike, h: ArrayLike, rho: np.ndarray,
+                       kernel: str | Kernel = "cubic") -> tuple[np.ndarray, np.ndarray]:
+    r"""The divergence and the curl's magnitude of the velocity over all pairs.
+
+    The twin of :func:`~sphcourse.solver.effects.velocity_gradients.velocity_gradients`:
+    :math:`-\frac{1}{\rho_i}\sum_j m_j \mathbf v_{ij}\cdot\nabla_i W_{ij}` and
+    :math:`\frac{1}{\rho_i}|\sum_j m_j \mathbf v_{ij}\times\nabla_i W_{ij}|`.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    if x.ndim == 1:
+        x = x[:, None]
+    n, d = x.shape
+    v = np.asarray(v, dtype=np.float64).reshape(x.shape)
+    m = np.broadcast_to(np.asarray(m, dtype=np.float64), (n,))
+    _, _, _, _, gradW = pair_geometry(x, h, kernel)
+    mg = m[None, :, None] * gradW                                 # m_j grad_i W_ij
+    vij = v[:, None, :] - v[None, :, :]
+    div = -np.einsum("ijc,ijc->i", vij, mg) / rho
+    pad = lambda a: np.concatenate([a, np.zeros(a.shape[:-1] + (3 - d,))], axis=-1)   # noqa: E731
+    curl = np.cross(pad(vij), pad(mg)).sum(axis=1)
+    return div, np.linalg.norm(curl, axis=1) / rho

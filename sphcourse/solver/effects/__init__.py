@@ -26,6 +26,7 @@ EFFECTS = {
     "damping": "sphcourse.solver.effects.damping:Damping",
     "fixed_walls": "sphcourse.solver.effects.boundary:FixedWalls",
     "artificial_conductivity": "sphcourse.solver.effects.conductivity:ArtificialConductivity",
+    "velocity_gradients": "sphcourse.solver.effects.velocity_gradients:VelocityGradients",
 }
 
 
@@ -41,7 +42,8 @@ FUSIONS = {
 def fusion_for(first: Effect, second: Effect):
     """The fused compute of :data:`FUSIONS` for the effects ``first`` then ``second``, or None.
 
-    Only the registered classes themselves fuse (a subclass may compute something else).
+    Only the registered classes themselves fuse (a subclass may compute something else), and
+    only effects whose ``fusable`` attribute (True where absent) allows it.
 
     Returns
     -------
@@ -52,6 +54,8 @@ def fusion_for(first: Effect, second: Effect):
     if target is None or type(first) is not effect_class(first.name) \
             or type(second) is not effect_class(second.name):
         return None
+    if not (getattr(first, "fusable", True) and getattr(second, "fusable", True)):
+        return None                     # (parameters the fused loop does not compute: a switch)
     module, func = target.split(":")
     return getattr(importlib.import_module(module), func)
 

@@ -37,6 +37,8 @@ FIELDS = {
     "dedt": ("scalar", "rate of change of e (W/kg)"),
     "mu_max": ("scalar", "largest viscous approach rate |phi_ij| over neighbours (m/s)"),
     "phi": ("scalar", "gravitational potential (J/kg)"),
+    "div_v": ("scalar", "velocity divergence (1/s)"),
+    "curl_v": ("scalar", "magnitude of the velocity's curl (1/s)"),
 }
 
 
