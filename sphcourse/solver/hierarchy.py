@@ -41,7 +41,7 @@ round-off (the tests state the bounds).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -77,8 +77,6 @@ class HierarchyStats:
     woken: int = 0
     #: the largest number of levels in use at the start of a system step
     levels_max: int = 0
-    #: particles updated per evaluation, as a fraction of all (one entry per evaluation)
-    fractions: list = field(default_factory=list)
 
     def summary(self, n_particles: int, system_steps: int) -> dict:
         """Plain numbers for ``RunResult.summary()``."""
@@ -290,7 +288,6 @@ def system_step(state: dict, evolve_e: bool, evaluate: Callable[[np.ndarray | No
         evaluate(None if rows.size == n else rows)
         stats.evaluations += 1
         stats.particle_updates += int(rows.size)
-        stats.fractions.append(rows.size / n)
         _kick(rows, v, v_half, a, e, e_half, dedt, beg, end, half_tick, evolve_e, False)
         if s == last:
             break
